@@ -30,6 +30,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "firmware",
     "detect",
     "vision_eval",
+    "vision_fit",
     "notebooks",
 )
 

@@ -45,12 +45,19 @@ VISION_DISK_CENTRE_PX = 0.75
 #: pixel of the true circle, plus the mean filter's rounding of the outline.
 VISION_DISK_RADIUS_PX = 1.5
 
-#: Floors on the shared tennis photos, measured in issue 3 (recall 86.7 %, 163 of 188,
-#: false positives 9.6 %, median centre error 2.7 px for PaperDetector; FastDetector
-#: 86.7 %, 8.6 %): a change that loses three photos fails.  The held-out estimate
-#: (benchmarks/vision_cv.py) is lower and is reported in README "Vision", not asserted.
-VISION_PHOTOS_MIN_RECALL = 0.855
+#: Floors on the shared tennis photos, measured in issue 3 with the fitted ball model
+#: (vision/data/ball_model.json): PaperDetector recall 87.2 % (164 of 188), false
+#: positives 4.8 %, median centre error 2.7 px; FastDetector 87.2 %, 4.3 %.  A change
+#: that loses three photos fails.  The floors on the held-out estimate of the same
+#: fitting procedure (vision.crossval.cross_validate_ball_model, 5 folds x 4 splits:
+#: 87.6 % and 6.3 %) are the issue's targets themselves.
+VISION_PHOTOS_MIN_RECALL = 0.857
 VISION_PHOTOS_MAX_FALSE_POSITIVES = 0.10
+VISION_HELD_OUT_MIN_RECALL = 0.85
+VISION_HELD_OUT_MAX_FALSE_POSITIVES = 0.10
+#: A refit on the same photos reproduces the shipped model's weights (the stages are
+#: deterministic; the tolerance covers floating-point summation order across machines).
+VISION_MODEL_REFIT_RTOL = 1e-6
 VISION_PHOTOS_MAX_MEDIAN_CENTRE_ERROR_PX = 4.0
 
 #: Issue 3: FastDetector's recall on the photos within 2 points of PaperDetector's.

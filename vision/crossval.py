@@ -23,8 +23,16 @@ from tqdm import tqdm
 
 from vision.detector import Detector
 from vision.evaluate import LabelSet, PhotoEvaluation, evaluate_photos, load_labels
+from vision.training import CandidateTable, choose_threshold, fit_ball_model, photo_outcomes
 
-__all__ = ["CrossValidation", "FoldResult", "cross_validate"]
+__all__ = [
+    "CrossValidation",
+    "FoldResult",
+    "ModelCrossValidation",
+    "ModelFold",
+    "cross_validate",
+    "cross_validate_ball_model",
+]
 
 Setting = Mapping[str, Any]
 
@@ -208,3 +216,153 @@ def cross_validate(
             )
         )
     return CrossValidation([dict(s) for s in grid], full, results, _choose(full, max_false_positives))
+
+
+@dataclass(frozen=True, slots=True)
+class ModelFold:
+    """One fold of :func:`cross_validate_ball_model`: the model fitted on the others, scored on it.
+
+    Parameters
+    ----------
+    min_log_odds : float
+        The threshold chosen on the training photos.
+    train_recall, train_false_positive_rate : float
+        Its scores on the training photos.
+    test_photos, test_hits, test_negatives, test_false_positives : int
+        Counts on the held-out photos.
+    """
+
+    min_log_odds: float
+    train_recall: float
+    train_false_positive_rate: float
+    test_photos: int
+    test_hits: int
+    test_negatives: int
+    test_false_positives: int
+
+    @property
+    def test_recall(self) -> float:
+        """Held-out hits / held-out photos."""
+        return self.test_hits / self.test_photos if self.test_photos else 0.0
+
+    @property
+    def test_false_positive_rate(self) -> float:
+        """Held-out false positives / held-out ball-free crops."""
+        return self.test_false_positives / self.test_negatives if self.test_negatives else 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class ModelCrossValidation:
+    """Held-out scores of fitting the ball model (:mod:`vision.training`) by k-fold cross-validation.
+
+    Parameters
+    ----------
+    folds : list of ModelFold
+        One per fold of every split.
+    l2, max_false_positives : float
+        The fitting settings.
+    """
+
+    folds: list[ModelFold]
+    l2: float
+    max_false_positives: float
+
+    @property
+    def mean_test_recall(self) -> float:
+        """Mean over the folds of the held-out recall at IoU >= 0.5."""
+        return float(np.mean([f.test_recall for f in self.folds]))
+
+    @property
+    def mean_test_false_positive_rate(self) -> float:
+        """Mean over the folds of the held-out false-positive rate on ball-free crops."""
+        return float(np.mean([f.test_false_positive_rate for f in self.folds]))
+
+    @property
+    def pooled_test_recall(self) -> float:
+        """All held-out hits over all held-out photos (each photo counted once per split)."""
+        return sum(f.test_hits for f in self.folds) / max(1, sum(f.test_photos for f in self.folds))
+
+    @property
+    def pooled_test_false_positive_rate(self) -> float:
+        """All held-out false positives over all held-out crops."""
+        return sum(f.test_false_positives for f in self.folds) / max(
+            1, sum(f.test_negatives for f in self.folds)
+        )
+
+    def table(self) -> str:
+        """The folds and the means as text."""
+        lines = ["fold  threshold  train recall  train FP  test recall  test FP"]
+        for i, f in enumerate(self.folds):
+            lines.append(
+                f"{i:>4}  {f.min_log_odds:>9.3f}  {100 * f.train_recall:>10.1f} %"
+                f"  {100 * f.train_false_positive_rate:>6.1f} %"
+                f"  {100 * f.test_recall:>9.1f} %  {100 * f.test_false_positive_rate:>5.1f} %"
+            )
+        lines.append(
+            f"mean held-out recall {100 * self.mean_test_recall:.1f} % "
+            f"(folds {100 * min(f.test_recall for f in self.folds):.0f}-"
+            f"{100 * max(f.test_recall for f in self.folds):.0f} %), "
+            f"false positives {100 * self.mean_test_false_positive_rate:.1f} % "
+            f"(l2 {self.l2:g}, training budget {100 * self.max_false_positives:.1f} %)"
+        )
+        return "\n".join(lines)
+
+
+def cross_validate_ball_model(
+    table: CandidateTable,
+    *,
+    folds: int = 5,
+    repeats: int = 4,
+    seed: int = 0,
+    l2: float = 0.3,
+    max_false_positives: float = 0.05,
+) -> ModelCrossValidation:
+    """Fit the ball model on ``folds - 1`` parts of the photos, score it on the last, per fold.
+
+    The whole procedure of :func:`vision.training.fit_ball_model` -- standardisation,
+    logistic fit, threshold choice -- sees the training photos only; the held-out
+    photos are then decided as the detector decides (best candidate, threshold).
+
+    Parameters
+    ----------
+    table : CandidateTable
+        From :func:`vision.training.collect_candidates` (the stages run once per photo).
+    folds, repeats, seed : int, keyword-only
+        As for :func:`cross_validate`.
+    l2, max_false_positives : float, keyword-only
+        As for :func:`vision.training.fit_ball_model`.
+
+    Returns
+    -------
+    ModelCrossValidation
+    """
+    n = table.photos
+    if not 2 <= folds <= n:
+        raise ValueError(
+            f"cross_validate_ball_model: folds must be in 2..{n} (the number of photos), got {folds}"
+        )
+    if repeats < 1:
+        raise ValueError(f"cross_validate_ball_model: repeats must be at least 1, got {repeats}")
+    rng = np.random.default_rng(seed)
+    parts = [p for _ in range(repeats) for p in np.array_split(rng.permutation(n), folds)]
+    out = []
+    for part in parts:
+        train = np.setdiff1d(np.arange(n), part)
+        model = fit_ball_model(table, photos=train, l2=l2, max_false_positives=max_false_positives)
+        scores = model.log_odds_many(table.features)
+        t = model.min_log_odds
+        tr = choose_threshold(*photo_outcomes(table, scores, train), max_false_positives)
+        best, hit, crop = photo_outcomes(table, scores, np.sort(part))
+        negs = crop[~np.isnan(crop)]
+        out.append(
+            ModelFold(
+                min_log_odds=t,
+                train_recall=tr.recall,
+                train_false_positive_rate=tr.false_positive_rate,
+                test_photos=len(part),
+                test_hits=int(np.sum(hit & (best >= t))),
+                test_negatives=len(negs),
+                test_false_positives=int(np.sum(negs >= t)),
+            )
+        )
+    return ModelCrossValidation(out, l2, max_false_positives)

@@ -63,6 +63,7 @@ __all__ = [
     "evaluate_video",
     "load_ball_free",
     "load_labels",
+    "read_image",
     "unlabelled_ball_images",
 ]
 
@@ -366,7 +367,8 @@ class PhotoEvaluation:
         return "\n".join(lines)
 
 
-def _read_image(path: Path) -> npt.NDArray[np.uint8]:
+def read_image(path: Path) -> npt.NDArray[np.uint8]:
+    """A photo as a BGR uint8 array; a missing or undecodable file is an OSError naming it."""
     if not path.is_file():
         raise OSError(f"{path}: image named in the labels file does not exist")
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
@@ -417,7 +419,7 @@ def evaluate_photos(
     runs = 0
     for item in tqdm(ls.images, desc=f"{detector.name} photos", unit="photo", disable=not progress):
         path = root / item.filename
-        image = _read_image(path)
+        image = read_image(path)
         if image.shape[1] != item.width or image.shape[0] != item.height:
             raise ValueError(
                 f"{ls.path.name} line {item.lines[0]}: {item.filename} is "

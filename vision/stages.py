@@ -65,6 +65,7 @@ import numpy as np
 import numpy.typing as npt
 
 from vision._cv import cv2
+from vision.evidence import BallModel, default_ball_model, feature_vector
 
 __all__ = [
     "CLIP_LEVEL",
@@ -84,7 +85,6 @@ __all__ = [
     "overexposed",
     "point_clusters",
     "washed_out_candidates",
-    "yellow_tint",
 ]
 
 U8 = npt.NDArray[np.uint8]
@@ -111,26 +111,19 @@ class PaperParams:
         Side of the mean filter's square window in pixels (odd).
     min_radius_px, max_radius_px : float
         The circle check's radius range; the paper uses 10..210 px, the defaults are
-        7..150 px (see the module notes).
-    min_circularity : float
-        Least ``fill * edge`` of a cluster's circle (0..1, see :class:`CircleCandidate`).
-    min_roundness : float
-        Least fraction of a cluster's rim on its circle (0..1): rejects bars and
-        blobs whose rim is not round however well they fill an inscribed circle.
-    min_green_red, max_green_red : float
-        Range of ``(G - R) / (R + G + B)`` of a ball's mean colour: the hue window between
-        yellow (negative) and leaf green (large) in which a tennis ball lies.
-    occluded_fill, occluded_edge, occluded_roundness : float
-        A partly hidden ball: a cluster whose circle has ``fill >= occluded_fill``,
-        ``edge >= occluded_edge`` and ``roundness >= occluded_roundness`` passes even
-        below ``min_circularity``.  Something in front of a ball (a hand, a box, a
-        shelf) hides part of its disk, which lowers ``fill``, but the ring outside the
-        ball is still not ball colour and the visible rim still lies on one circle; as
-        with the frame edge, at least ``occluded_fill`` of the disk must be seen.
-        ``occluded_fill = 1`` turns this off (the paper has no such case).
-    min_washed_tint : float
-        Least :func:`yellow_tint` of a washed-out ball (:func:`washed_out_candidates`);
-        1 turns that search off (the paper has none).
+        7..210 px (see the module notes).
+    washed_search : bool
+        Also look for a ball washed out to white by sunlight among the clusters of
+        over-exposed pixels (:func:`washed_out_candidates`); the paper has no such search.
+    model : BallModel or None
+        The logistic model that weighs a candidate's measures into the log-odds that it
+        is a ball (:mod:`vision.evidence`); None is the shipped
+        :func:`vision.evidence.default_ball_model`.
+    min_log_odds : float or None
+        Least log-odds of a detection; None takes the model's own threshold.
+    pixel_scale : float
+        Full-resolution pixels per pixel of the image the stages run on (2 for an image
+        shrunk by 2): the model measures radii in full-resolution pixels.
     grow_emphasis, grow_radii : float
         The chosen ball's box is grown over the pixels of its hue window with
         ``E >= grow_emphasis`` within ``grow_radii`` radii of its circle that connect
@@ -143,17 +136,15 @@ class PaperParams:
     min_saturation: float = 0.10
     mean_kernel: int = 5
     min_radius_px: float = 7.0
-    max_radius_px: float = 150.0
-    min_circularity: float = 0.65
-    min_roundness: float = 0.30
+    max_radius_px: float = 210.0
     min_green_red: float = -0.06
     max_green_red: float = 0.15
-    occluded_fill: float = 0.55
-    occluded_edge: float = 0.95
-    occluded_roundness: float = 0.6
-    min_washed_tint: float = 0.03
+    washed_search: bool = True
     grow_emphasis: float = 0.08
     grow_radii: float = 1.5
+    model: BallModel | None = field(default=None, compare=False)
+    min_log_odds: float | None = None
+    pixel_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.emphasis_low <= self.emphasis_high <= 2.0:
@@ -181,20 +172,22 @@ class PaperParams:
             )
         if self.grow_radii < 1.0:
             raise ValueError(f"PaperParams: grow_radii must be at least 1, got {self.grow_radii}")
-        if not 0.0 <= self.min_roundness <= 1.0:
-            raise ValueError(f"PaperParams: min_roundness must be in [0, 1], got {self.min_roundness}")
-        if not 0.0 < self.min_circularity <= 1.0:
-            raise ValueError(f"PaperParams: min_circularity must be in (0, 1], got {self.min_circularity}")
-        for name in (
-            "occluded_fill",
-            "occluded_edge",
-            "occluded_roundness",
-            "min_washed_tint",
-            "grow_emphasis",
-        ):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ValueError(f"PaperParams: {name} must be in [0, 1], got {value}")
+        if self.min_log_odds is not None and not math.isfinite(self.min_log_odds):
+            raise ValueError(f"PaperParams: min_log_odds must be finite, got {self.min_log_odds}")
+        if not self.pixel_scale > 0.0:
+            raise ValueError(f"PaperParams: pixel_scale must be positive, got {self.pixel_scale}")
+        if not 0.0 <= self.grow_emphasis <= 1.0:
+            raise ValueError(f"PaperParams: grow_emphasis must be in [0, 1], got {self.grow_emphasis}")
+
+    @property
+    def ball_model(self) -> BallModel:
+        """The model in use: :attr:`model` or the shipped default."""
+        return self.model if self.model is not None else default_ball_model()
+
+    @property
+    def log_odds_threshold(self) -> float:
+        """The least log-odds of a detection in use: :attr:`min_log_odds` or the model's."""
+        return self.min_log_odds if self.min_log_odds is not None else self.ball_model.min_log_odds
 
     def scaled(self, factor: float) -> PaperParams:
         """The same parameters for an image resized by ``factor`` (lengths scale, colours do not)."""
@@ -204,6 +197,7 @@ class PaperParams:
             mean_kernel=k if k % 2 == 1 else k + 1,
             min_radius_px=self.min_radius_px * factor,
             max_radius_px=self.max_radius_px * factor,
+            pixel_scale=self.pixel_scale / factor,
         )
 
 
@@ -449,10 +443,17 @@ class CircleCandidate:
         Fraction of the cluster's rim (its outline on the convex hull, off the frame
         border) within ``max(1.5 px, 10 %)`` of the circle: 1 for a round outline, about
         0.6 for a ball half hidden behind a straight edge, less for a square.
+    colour_spread : float
+        Standard deviation of the chromaticity ``((G - R), (G - B)) / (R + G + B + 1)``
+        over every pixel within 0.8 radii of the centre, ``sqrt(var_1 + var_2)``: small
+        for a ball's uniform felt, large where the disk holds bits of other things.
+    washed : bool
+        Found by the washed-out search (:func:`washed_out_candidates`).
+    log_odds : float
+        The ball model's log-odds of all the measures (:mod:`vision.evidence`).
     passed : bool
-        True when the radius is in range, at least half the disk is in the frame,
-        ``circularity >= min_circularity``, ``roundness >= min_roundness`` and
-        ``green_red`` is in its range.
+        True when the radius is in range, at least half the disk is in the frame and
+        ``log_odds`` reaches the threshold (:attr:`PaperParams.log_odds_threshold`).
     """
 
     index: int
@@ -469,6 +470,9 @@ class CircleCandidate:
     green_red: float
     emphasis: float
     roundness: float
+    colour_spread: float = 0.0
+    washed: bool = False
+    log_odds: float = -math.inf
     passed: bool = field(default=False)
 
     @property
@@ -476,20 +480,27 @@ class CircleCandidate:
         """``fill * edge``: a solid disk with a clear rim is 1."""
         return self.fill * self.edge
 
+    def features(self, pixel_scale: float = 1.0) -> npt.NDArray[np.float64]:
+        """The ball model's inputs (:func:`vision.evidence.feature_vector`); radius times ``pixel_scale``."""
+        return feature_vector(
+            fill=self.fill,
+            edge=self.edge,
+            roundness=self.roundness,
+            visible=self.visible,
+            green_red=self.green_red,
+            emphasis=self.emphasis,
+            radius_px=self.radius_px * pixel_scale,
+            washed=self.washed,
+            colour_spread=self.colour_spread,
+        )
+
     @property
     def score(self) -> float:
-        """How much evidence there is for a ball: ``circularity * sqrt(radius_px) * visible``.
+        """How much evidence there is for a ball: its :attr:`log_odds`.
 
-        The best-scoring passed cluster is the ball.  The square root of the radius
-        weighs the evidence by the length of the rim it rests on: a large round cluster
-        is a surer ball than a speck of noise that happens to be round.  ``visible``
-        weighs it by how much of the disk was actually seen: ``fill`` and ``edge`` are
-        measured inside the frame only, so a patch of lawn, wood or a lid cut by the
-        frame edge fits a circle that is mostly outside the picture and rests on a
-        fraction of a rim; a whole ball in view rests on all of it.  No free threshold
-        (issue 3: wrong-object photos 95 and 211, cross-validated recall 83.2 -> 84.3 %).
+        The passed candidate with the highest score is the ball.
         """
-        return self.circularity * math.sqrt(self.radius_px) * self.visible
+        return self.log_odds
 
 
 def point_clusters(mask: U8) -> list[npt.NDArray[np.int32]]:
@@ -670,6 +681,34 @@ def _circle_measures(
     return fill, max(0.0, edge), visible
 
 
+#: Least ``fill`` of a cluster worth measuring: what sets the smallest cluster area looked at.
+_LEAST_COVER = 0.3
+
+#: BGR weights of ``G - R``, ``G - B`` and ``R + G + B`` (the chromaticity numerators and the sum).
+_CHROMA = np.array([[0.0, 1.0, -1.0], [-1.0, 1.0, 0.0], [1.0, 1.0, 1.0]], dtype=np.float32)
+
+
+def _colour_spread(image: U8, cx: float, cy: float, r: float) -> float:
+    """Colour spread over the disk of ``0.8 r`` (see :class:`CircleCandidate`), ``image`` coordinates.
+
+    The disk is clipped to the image; one with no pixel in it gives 0.5 (a spread no
+    ball has).
+    """
+    h, w = image.shape[:2]
+    ri = 0.8 * r
+    x0, y0 = max(0, math.floor(cx - ri)), max(0, math.floor(cy - ri))
+    x1, y1 = min(w, math.ceil(cx + ri) + 1), min(h, math.ceil(cy + ri) + 1)
+    if x1 <= x0 or y1 <= y0:
+        return 0.5
+    disk = _disk(_dist2((y1 - y0, x1 - x0), cx - x0, cy - y0), ri)
+    if cv2.countNonZero(disk) == 0:
+        return 0.5
+    planes = cv2.transform(image[y0:y1, x0:x1].astype(np.float32), _CHROMA)
+    chroma = planes[:, :, :2] / (planes[:, :, 2:3] + 1.0)
+    _, std = cv2.meanStdDev(chroma, mask=disk)
+    return math.sqrt(float(std[0, 0]) ** 2 + float(std[1, 0]) ** 2)
+
+
 def circle_check(
     clusters: list[npt.NDArray[np.int32]],
     image: U8,
@@ -679,6 +718,7 @@ def circle_check(
     offset: tuple[int, int] = (0, 0),
     frame_size: tuple[int, int] | None = None,
     quick: bool = False,
+    washed: bool = False,
 ) -> list[CircleCandidate]:
     """Find the circle in every cluster that could hold a ball, and check it.
 
@@ -706,6 +746,8 @@ def circle_check(
     quick : bool, keyword-only
         Try only the rim circle (the inscribed circle only when the rim gives none): for
         the fast tracker, which looks again where a ball was already confirmed.
+    washed : bool, keyword-only
+        The clusters are over-exposed pixels (:func:`washed_out_candidates`).
 
     Returns
     -------
@@ -717,7 +759,9 @@ def circle_check(
     ox, oy = offset
     min_r, max_r = params.min_radius_px, params.max_radius_px
     # A disk of radius r with at least half of it in the frame keeps >= pi r^2 / 2 pixels.
-    min_area = 0.5 * math.pi * min_r**2 * params.min_circularity
+    min_area = 0.5 * math.pi * min_r**2 * _LEAST_COVER
+    model = params.ball_model
+    threshold = params.log_odds_threshold
     out: list[CircleCandidate] = []
 
     def check(k: int, contour: npt.NDArray[np.int32]) -> CircleCandidate | None:
@@ -786,21 +830,7 @@ def circle_check(
         total = bgr[0] + bgr[1] + bgr[2] + 1.0
         green_red = (bgr[1] - bgr[2]) / total
         emphasis = max(0.0, (2.0 * bgr[1] - bgr[2] - bgr[0]) / total)
-        passed = (
-            min_r <= r <= max_r
-            and visible >= 0.5
-            and (
-                fill * edge >= params.min_circularity
-                or (
-                    fill >= params.occluded_fill
-                    and edge >= params.occluded_edge
-                    and roundness >= params.occluded_roundness
-                )
-            )
-            and roundness >= params.min_roundness
-            and params.min_green_red <= green_red <= params.max_green_red
-        )
-        return CircleCandidate(
+        cand = CircleCandidate(
             index=k,
             area_px=int(m["m00"]),
             cx_px=fx0 + m["m10"] / m["m00"],
@@ -815,8 +845,15 @@ def circle_check(
             green_red=green_red,
             emphasis=emphasis,
             roundness=roundness,
-            passed=bool(passed),
+            washed=washed,
         )
+        if not (min_r <= r <= max_r and visible >= 0.5):
+            return cand  # outside the circle check's gates: not weighed, never passed
+        # The measures of the disk itself, for the ball model (in ``image`` pixels).
+        lx, ly = cx + wx0, cy + wy0
+        cand = dataclasses.replace(cand, colour_spread=_colour_spread(image, lx, ly, r))
+        log_odds = model.log_odds(cand.features(params.pixel_scale))
+        return dataclasses.replace(cand, log_odds=log_odds, passed=log_odds >= threshold)
 
     for k, contour in enumerate(clusters):
         cand = check(k, contour)
@@ -845,35 +882,6 @@ def centre_of_gravity(mask: U8) -> tuple[float, float] | None:
     return float(xs.mean()), float(ys.mean())
 
 
-def yellow_tint(image: U8, cx: float, cy: float, r: float) -> float:
-    """Mean ``(min(G, R) - B) / (R + G + B + 1)`` over the disk of ``0.9 r`` around ``(cx, cy)``.
-
-    A tennis ball over-exposed by sunlight clips its green and red channels, so its
-    felt colour is lost, but its blue stays below them: a yellowish white (about 0.08
-    on the shared photos).  A white object clips all three channels (0).
-
-    Parameters
-    ----------
-    image : ndarray, shape (H, W, 3), uint8
-        BGR pixels; ``(cx, cy)`` in its pixel coordinates.
-    cx, cy, r : float
-        The circle, pixels.
-    """
-    h, w = image.shape[:2]
-    x0, y0 = max(0, math.floor(cx - r)), max(0, math.floor(cy - r))
-    x1, y1 = min(w, math.ceil(cx + r) + 1), min(h, math.ceil(cy + r) + 1)
-    if x1 <= x0 or y1 <= y0:
-        return 0.0
-    win = image[y0:y1, x0:x1]
-    disk = _disk(_dist2((y1 - y0, x1 - x0), cx - x0, cy - y0), 0.9 * r)
-    if cv2.countNonZero(disk) == 0:
-        return 0.0
-    b, g, red = cv2.split(win)
-    tint = cv2.subtract(cv2.min(g, red), b)  # saturates at 0 where blue is the largest
-    total = cv2.mean(cv2.add(cv2.add(b, g, dtype=cv2.CV_16U), red, dtype=cv2.CV_16U), mask=disk)[0]
-    return float(cv2.mean(tint, mask=disk)[0] / (total + 1.0))
-
-
 def washed_out_candidates(
     image: U8,
     *,
@@ -889,17 +897,17 @@ def washed_out_candidates(
     unsaturated and the grass around it is greener than it ever was, so the colour
     mask shows a hole where the ball is.  Its shape is still a disk of pixels whose
     green -- a yellow-green ball's strongest channel -- is clipped (``>= CLIP_LEVEL``);
-    those clusters (after the same mean filter) go through the same circle check, and
-    one passes only when its :func:`yellow_tint` is at least ``params.min_washed_tint``
-    (a white object does not).  A frame with fewer clipped pixels than the least
-    ball needs costs one comparison and one count.
+    those clusters (after the same mean filter) go through the same circle check,
+    marked ``washed`` for the ball model, which weighs them like any other candidate
+    (a white object's mean colour has no green excess).  A frame with fewer clipped
+    pixels than the least ball needs costs one comparison and one count.
 
     Parameters
     ----------
     image : ndarray, shape (H, W, 3), uint8
         BGR pixels (a frame or a region of one).
     params : PaperParams, keyword-only
-        As for :func:`circle_check`; ``min_washed_tint >= 1`` returns no candidates.
+        As for :func:`circle_check`; ``washed_search=False`` returns no candidates.
     offset, frame_size, quick : keyword-only
         As for :func:`circle_check`.
     green : ndarray, shape (H, W), uint8, keyword-only
@@ -915,23 +923,21 @@ def washed_out_candidates(
     g = green if green is not None else cv2.extractChannel(image, 1)
     clipped = cv2.compare(g, CLIP_LEVEL, cv2.CMP_GE)
     # Half a least-radius disk: what the circle check needs before it looks at a cluster.
-    least = 0.5 * math.pi * params.min_radius_px**2 * params.min_circularity
-    if params.min_washed_tint >= 1.0 or cv2.countNonZero(clipped) < least:
+    least = 0.5 * math.pi * params.min_radius_px**2 * _LEAST_COVER
+    if not params.washed_search or cv2.countNonZero(clipped) < least:
         return np.zeros_like(clipped), []
     hot = mean_filter(clipped, kernel=params.mean_kernel)
     cands = circle_check(
-        point_clusters(hot), image, hot, params=params, offset=offset, frame_size=frame_size, quick=quick
+        point_clusters(hot),
+        image,
+        hot,
+        params=params,
+        offset=offset,
+        frame_size=frame_size,
+        quick=quick,
+        washed=True,
     )
-    ox, oy = offset
-    out = [
-        c
-        if not c.passed
-        or yellow_tint(image, c.circle_x_px - ox, c.circle_y_px - oy, c.radius_px) >= params.min_washed_tint
-        else dataclasses.replace(c, passed=False)
-        for c in cands
-    ]
-    out.sort(key=lambda c: (c.passed, c.score), reverse=True)
-    return hot, out
+    return hot, cands
 
 
 #: A ball whose colour covers at least this fraction of its circle (``fill``) has no

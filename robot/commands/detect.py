@@ -30,6 +30,9 @@ def register(sub: Any) -> None:
         default="paper",
         help="paper: the paper's pipeline; fast: the tracker; hsv: the tutorial baseline (default paper)",
     )
+    p.add_argument(
+        "--ball-model", metavar="JSON", help="ball model from `fuzzytrack vision-fit` (default: shipped)"
+    )
     p.add_argument("--json", action="store_true", help="one JSON object per frame on stdout")
     p.add_argument("--annotate", metavar="OUT", help="write annotated frames (video, image or folder)")
     p.add_argument("--max-frames", type=_positive_int, metavar="N", help="stop after N frames")
@@ -61,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     from vision.sources import IMAGE_EXTENSIONS
 
     source = open_source(args.source)
-    detector = make_detector(args.detector)
+    detector = make_detector(args.detector, ball_model=args.ball_model)
     writer: Any = None
     out_dir: Path | None = None
     out_file: Path | None = None

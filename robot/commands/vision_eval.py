@@ -32,6 +32,9 @@ def register(sub: Any) -> None:
         "--ball-free", metavar="JSON", help='ball-free stretches {"ball_free": [[first, last], ...]}'
     )
     p.add_argument("--strict", action="store_true", help="a damaged label row is an error, not left out")
+    p.add_argument(
+        "--ball-model", metavar="JSON", help="ball model from `fuzzytrack vision-fit` (default: shipped)"
+    )
     p.add_argument("--json", action="store_true", help="one JSON object per detector on stdout")
     p.add_argument("--per-image", action="store_true", help="with --json: include one record per photo")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
@@ -56,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
             raise CliError("--ball-free applies to a video, not to a labels file", code=2)
         labels = load_labels(data, strict=args.strict)
         for name in names:
-            res = evaluate_photos(make_detector(name), labels, progress=not args.quiet)
+            res = evaluate_photos(
+                make_detector(name, ball_model=args.ball_model), labels, progress=not args.quiet
+            )
             if args.json:
                 print(json.dumps(res.to_dict() if args.per_image else res.summary()))
             else:
@@ -71,7 +76,13 @@ def run(args: argparse.Namespace) -> int:
         spans = []
     for name in names:
         with open_source(data) as src:
-            vres = evaluate_video(make_detector(name), src, spans, name=str(data), progress=not args.quiet)
+            vres = evaluate_video(
+                make_detector(name, ball_model=args.ball_model),
+                src,
+                spans,
+                name=str(data),
+                progress=not args.quiet,
+            )
         if args.json:
             print(json.dumps(vres.summary()))
         else:

@@ -23,11 +23,35 @@ def clutter(height: int = 480, width: int = 640, *, seed: int = 0) -> npt.NDArra
     return img
 
 
+#: Standard deviation (grey levels, per channel) of the felt texture :func:`draw_ball` adds.
+#: Felt and sensor noise give real balls a chromaticity spread of 0.025..0.15 (5th..95th
+#: percentile over the shared photos' balls); 10 levels on (60, 215, 200) gives about 0.04.
+#: The ball model (vision.evidence) has learnt that a perfectly flat colour is paint or
+#: print more often than felt, so a flat disk scores lower than a textured one.
+FELT_TEXTURE = 10.0
+
+
 def draw_ball(
-    img: npt.NDArray[np.uint8], cx: float, cy: float, r: float, colour: tuple[int, int, int] = TENNIS_BGR
+    img: npt.NDArray[np.uint8],
+    cx: float,
+    cy: float,
+    r: float,
+    colour: tuple[int, int, int] = TENNIS_BGR,
+    *,
+    texture: float = FELT_TEXTURE,
 ) -> npt.NDArray[np.uint8]:
-    """Draw a flat-coloured disk with sub-pixel centre and radius (in place, returned)."""
-    cv2.circle(img, (round(cx * 16), round(cy * 16)), round(r * 16), colour, -1, cv2.LINE_8, 4)
+    """Draw a disk with sub-pixel centre and radius and seeded felt texture (in place, returned).
+
+    ``texture`` is the per-channel noise (0: a flat colour); the seed is the disk's
+    geometry, so the same call paints the same pixels.
+    """
+    disk = disk_mask(img.shape[0], img.shape[1], cx, cy, r)
+    if texture <= 0:
+        img[disk] = colour
+        return img
+    rng = np.random.default_rng([round(cx * 16), round(cy * 16), round(r * 16)])
+    noise = rng.normal(0.0, texture, (int(disk.sum()), 3))
+    img[disk] = (np.array(colour, dtype=np.float64) + noise).clip(0, 255).astype(np.uint8)
     return img
 
 

@@ -91,9 +91,9 @@ def test_too_small_and_too_large_balls_are_missed() -> None:
     assert not PaperDetector().detect(big).found
     assert PaperDetector(max_radius_px=300.0).detect(big).found
     near = clutter(seed=4)
-    draw_ball(near, 320.0, 240.0, 180.0)  # above the default 150 px, within the paper's 210 px
-    assert not PaperDetector().detect(near).found
-    assert PaperDetector(max_radius_px=210.0).detect(near).found
+    draw_ball(near, 320.0, 240.0, 180.0)  # within the paper's 210 px
+    assert PaperDetector().detect(near).found
+    assert not PaperDetector(max_radius_px=150.0).detect(near).found
 
 
 @pytest.mark.parametrize("name", ["paper", "fast", "hsv"])
@@ -126,7 +126,8 @@ def test_stages_are_returned_for_inspection() -> None:
 
 
 def test_overrides_and_unknown_parameter() -> None:
-    assert PaperDetector(min_circularity=0.9).params.min_circularity == 0.9
+    assert PaperDetector(min_log_odds=2.5).params.log_odds_threshold == 2.5
+    assert PaperDetector().params.log_odds_threshold == PaperDetector().params.ball_model.min_log_odds
     with pytest.raises(ValueError, match="unknown parameter"):
         PaperDetector(nonsense=1.0)
     with pytest.raises(ValueError, match="unknown detector"):

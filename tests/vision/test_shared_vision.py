@@ -8,6 +8,9 @@ import pytest
 
 from tests.tolerances import (
     VISION_FAST_RECALL_GAP,
+    VISION_HELD_OUT_MAX_FALSE_POSITIVES,
+    VISION_HELD_OUT_MIN_RECALL,
+    VISION_MODEL_REFIT_RTOL,
     VISION_PHOTOS_MAX_FALSE_POSITIVES,
     VISION_PHOTOS_MAX_MEDIAN_CENTRE_ERROR_PX,
     VISION_PHOTOS_MIN_RECALL,
@@ -15,7 +18,10 @@ from tests.tolerances import (
     VISION_VIDEO_MIN_IN_VIEW,
 )
 from vision import FastDetector, PaperDetector, open_source
+from vision.crossval import cross_validate_ball_model
 from vision.evaluate import evaluate_photos, evaluate_video, load_ball_free, load_labels
+from vision.evidence import default_ball_model
+from vision.training import collect_candidates, fit_ball_model
 
 pytestmark = [pytest.mark.shared, pytest.mark.slow]
 
@@ -51,3 +57,24 @@ def test_the_shared_video(shared: Path, make: type) -> None:
     assert res.frames == 1004  # ../shared/README.md
     assert res.detection_rate_in_view >= VISION_VIDEO_MIN_IN_VIEW
     assert res.false_positive_rate <= VISION_VIDEO_MAX_BALL_FREE
+
+
+def test_the_shipped_ball_model_refits_and_holds_out(photos: Path) -> None:
+    # The shipped model is what `fuzzytrack vision-fit` makes of the shared photos ...
+    shipped = default_ball_model()
+    assert (
+        shipped.provenance["labels_sha256"] == __import__("hashlib").sha256(photos.read_bytes()).hexdigest()
+    )
+    table = collect_candidates(photos, progress=False)
+    refit = fit_ball_model(
+        table, l2=shipped.provenance["l2"], max_false_positives=shipped.provenance["max_false_positives"]
+    )
+    for name in ("mean", "scale", "low", "high", "weights"):
+        assert getattr(refit, name) == pytest.approx(
+            getattr(shipped, name), rel=VISION_MODEL_REFIT_RTOL, abs=1e-9
+        )
+    assert refit.min_log_odds == pytest.approx(shipped.min_log_odds, rel=VISION_MODEL_REFIT_RTOL)
+    # ... and the procedure meets issue 3's targets on photos it was not fitted on.
+    cv = cross_validate_ball_model(table, folds=5, repeats=4)
+    assert cv.mean_test_recall >= VISION_HELD_OUT_MIN_RECALL
+    assert cv.mean_test_false_positive_rate <= VISION_HELD_OUT_MAX_FALSE_POSITIVES

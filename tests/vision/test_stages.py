@@ -116,17 +116,19 @@ def test_circle_check_on_disk_with_seam() -> None:
 
 def test_a_whole_ball_outscores_a_larger_disk_cut_by_the_frame_edge() -> None:
     # Issue 3: a lawn or board cut by the frame edge fits a circle mostly outside the
-    # picture; the evidence for it is only the part in view (score weighs by ``visible``).
+    # picture; a circle larger than any ball the robot follows (65 px) loses evidence
+    # with the part out of view (vision.evidence, ``cut_large``).
     img = clutter()
     draw_ball(img, 15.0, 240.0, 80.0)  # about 62 % of its disk in the frame
     draw_ball(img, 400.0, 240.0, 40.0)
-    cands = [c for c in _check(img, PaperParams()) if c.passed]
+    cands = _check(img, PaperParams())
     assert len(cands) == 2
     whole, cut = cands
-    assert whole.circle_x_px == pytest.approx(400.0, abs=VISION_DISK_CENTRE_PX)
+    assert whole.passed and whole.circle_x_px == pytest.approx(400.0, abs=VISION_DISK_CENTRE_PX)
     assert cut.visible == pytest.approx(0.62, abs=0.03)
-    # Unweighted, the larger cut disk would have won.
-    assert cut.circularity * math.sqrt(cut.radius_px) > whole.circularity * math.sqrt(whole.radius_px)
+    assert whole.score > cut.score
+    # The cut disk's measures are as good as the whole one's: only its size and cut differ.
+    assert cut.fill > 0.95 and cut.edge > 0.95
 
 
 def test_circle_check_rejects_a_bar_and_a_cross() -> None:
@@ -137,6 +139,12 @@ def test_circle_check_rejects_a_bar_and_a_cross() -> None:
     cands = _check(img, PaperParams())
     assert len(cands) == 2
     assert not any(c.passed for c in cands)
+    # The bar's rim is not round; the cross's circle (through its four arm ends) is
+    # mostly background: a third of it filled, and widely spread colour inside.
+    bar = min(cands, key=lambda c: c.roundness)
+    cross = max(cands, key=lambda c: c.radius_px)
+    assert bar.roundness < 0.3
+    assert cross.fill < 0.4 and cross.colour_spread > 0.1
 
 
 def test_params_validation_and_scaling() -> None:
