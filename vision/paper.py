@@ -181,7 +181,7 @@ class PaperDetector:
         Thresholds and sizes; the defaults were chosen on the shared tennis photos
         (see :mod:`vision.stages` and README, ``fuzzytrack vision-eval``).
     **overrides
-        Individual :class:`PaperParams` fields, e.g. ``PaperDetector(min_circularity=0.7)``.
+        Individual :class:`PaperParams` fields, e.g. ``PaperDetector(min_log_odds=0.0)``.
     """
 
     name = "paper"

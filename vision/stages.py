@@ -24,31 +24,31 @@ modules in this order:
 6. **Circle check**: each cluster's circle is the best of its largest inscribed circle
    and least-squares fits to its rim (the outline without its concave notches and
    without the frame border, so that a seam, fingers or the frame edge do not pull the
-   fit); the radius must lie in ``min_radius_px..max_radius_px``, at least half the
-   disk must be in the frame, ``fill * edge >= min_circularity`` (the disk is covered,
-   a ring just outside it is not ball colour), ``roundness >= min_roundness`` (the rim
-   lies on the circle) and the mean colour must be in the tennis-ball hue window
-   ``min_green_red..max_green_red``.  Over-exposed pixels (a highlight) count neither
-   for nor against.  The passed cluster with the best ``circularity * sqrt(radius) *
-   visible`` (the fraction of its disk inside the frame) is the ball (:attr:`CircleCandidate.score`).
+   fit).  The paper passes a circle on one circularity threshold with the radius in
+   10..210 px; here the radius must lie in ``min_radius_px..max_radius_px`` and at
+   least half the disk in the frame, and then every measure of the candidate -- fill
+   of the disk, a clear ring outside it, a round rim, the hue of its mean colour, its
+   size, how much a large circle is cut by the frame, the colour spread inside -- is
+   weighed by the ball model (:mod:`vision.evidence`, a logistic regression fitted on
+   labelled photos) into the log-odds that it is a ball.  Over-exposed pixels (a
+   highlight) count neither for nor against.  The candidate with the highest log-odds
+   is the ball when they reach :attr:`PaperParams.log_odds_threshold`
+   (:attr:`CircleCandidate.score`).
 7. **Centre of gravity** ``X = sum(x_n) / n``, ``Y = sum(y_n) / n`` (eq. 2) and the
    bounding box of the ball-coloured pixels inside the chosen cluster's circle.
 
 Settings that differ from the paper, and why: the radius range starts at 7 px, not
 10 px (5 % of the shared photos' balls are smaller than 10 px and the robot's crisp
-rule still acts on boxes from 10 px); the hue window and the roundness test have no
-counterpart in the paper's text (RoboRealm's circle module has a "threshold angle"
-that the paper does not give).  The radius range ends at 150 px, not 210 px: a
-6.7 cm ball seen 150 px in radius in a 640 px wide webcam frame (about 60 degrees
-across) is some 12 cm from the lens, closer than a ball the robot follows, and in the
-shared photos such circles were lawns cut by the frame, not balls (1 labelled ball of
-189 has a radius above 130 px).  Two additions have no counterpart in the paper: a
-partly hidden ball passes with less fill when its ring is clear and its rim round
-(``occluded_*``), and a ball washed out to white by sunlight is looked for among the
-clusters of over-exposed pixels (:func:`washed_out_candidates`).  All defaults were
-chosen on the shared tennis photos by the rule that ``benchmarks/vision_cv.py``
-cross-validates (:mod:`vision.crossval`): highest recall with at most 10 % false
-positives on the ball-free crops.
+rule still acts on boxes from 10 px); it ends at the paper's 210 px.  The single
+circularity threshold became the ball model: on the shared photos no one measure
+separates balls from what else is ball-coloured (a ball half in shadow fills its
+circle badly, a lawn cut by the frame fills it well), and hand-set gates for each
+case -- tried first: an occluded-ball rule, a hue window, a roundness floor, a tint
+test for washed-out balls -- scored 84.3 % held-out recall with 9.6 % false positives,
+the model 87.6 % with 6.3 % (``benchmarks/vision_cv.py``).  Two additions have no
+counterpart in the paper: a ball washed out to white by sunlight is looked for among
+the clusters of over-exposed pixels (:func:`washed_out_candidates`), and the chosen
+ball's box is grown over its shaded side (:func:`grown_box`).
 
 Every function takes and returns plain arrays so that each stage can be shown on its
 own (``PaperDetector.stages``) and reused by the fast tracker on a region of interest.
@@ -112,6 +112,11 @@ class PaperParams:
     min_radius_px, max_radius_px : float
         The circle check's radius range; the paper uses 10..210 px, the defaults are
         7..210 px (see the module notes).
+    min_green_red, max_green_red : float
+        Range of ``(G - R) / (R + G + B)`` of a tennis ball's felt, between yellow
+        (negative) and leaf green (large): the hue of the shaded side that
+        :func:`grown_box` grows the box over.  (The ball model weighs the hue of each
+        candidate itself.)
     washed_search : bool
         Also look for a ball washed out to white by sunlight among the clusters of
         over-exposed pixels (:func:`washed_out_candidates`); the paper has no such search.
@@ -830,7 +835,26 @@ def circle_check(
         total = bgr[0] + bgr[1] + bgr[2] + 1.0
         green_red = (bgr[1] - bgr[2]) / total
         emphasis = max(0.0, (2.0 * bgr[1] - bgr[2] - bgr[0]) / total)
-        cand = CircleCandidate(
+        spread = 0.0
+        log_odds = -math.inf
+        if min_r <= r <= max_r and visible >= 0.5:
+            # Inside the circle check's gates: the disk's own colour spread, then the ball
+            # model weighs every measure (outside them a candidate is never passed).
+            spread = _colour_spread(image, cx + wx0, cy + wy0, r)
+            log_odds = model.log_odds(
+                feature_vector(
+                    fill=fill,
+                    edge=edge,
+                    roundness=roundness,
+                    visible=visible,
+                    green_red=green_red,
+                    emphasis=emphasis,
+                    radius_px=r * params.pixel_scale,
+                    washed=washed,
+                    colour_spread=spread,
+                )
+            )
+        return CircleCandidate(
             index=k,
             area_px=int(m["m00"]),
             cx_px=fx0 + m["m10"] / m["m00"],
@@ -845,15 +869,11 @@ def circle_check(
             green_red=green_red,
             emphasis=emphasis,
             roundness=roundness,
+            colour_spread=spread,
             washed=washed,
+            log_odds=log_odds,
+            passed=log_odds >= threshold,
         )
-        if not (min_r <= r <= max_r and visible >= 0.5):
-            return cand  # outside the circle check's gates: not weighed, never passed
-        # The measures of the disk itself, for the ball model (in ``image`` pixels).
-        lx, ly = cx + wx0, cy + wy0
-        cand = dataclasses.replace(cand, colour_spread=_colour_spread(image, lx, ly, r))
-        log_odds = model.log_odds(cand.features(params.pixel_scale))
-        return dataclasses.replace(cand, log_odds=log_odds, passed=log_odds >= threshold)
 
     for k, contour in enumerate(clusters):
         cand = check(k, contour)

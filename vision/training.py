@@ -318,12 +318,15 @@ def fit_ball_model(
         *photo_outcomes(table, model.log_odds_many(table.features), rows_photos), max_false_positives
     )
     provenance: dict[str, Any] = {
-        "about": "logistic model of 'this circle candidate is a tennis ball' (vision.evidence); do not edit, refit",
+        "about": (
+            "logistic model of 'this circle candidate is a tennis ball' (vision.evidence); "
+            "generated, do not edit: refit with the command in fitted_by"
+        ),
         "fitted_by": command or "vision.training.fit_ball_model",
         "date": _dt.date.today().isoformat(),
         "labels": table.labels.path.name,
         "labels_sha256": table.sha256,
-        "photos": int(len(rows_photos)),
+        "photos": len(rows_photos),
         "candidates": int(rows.sum()),
         "ball_candidates": int(y.sum()),
         "l2": l2,

@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     out: dict[str, Any] = {
         "labels": str(labels),
         "photos": table.photos,
-        "candidates": int(len(table.features)),
+        "candidates": len(table.features),
         "ball_candidates": int(table.ball.sum()),
         "min_log_odds": model.min_log_odds,
         "training_recall_iou50": model.provenance["training_recall_iou50"],
