@@ -63,8 +63,9 @@ def run(args: argparse.Namespace) -> int:
     from vision.annotate import annotate
     from vision.sources import IMAGE_EXTENSIONS
 
-    source = open_source(args.source)
+    # The detector (and its ball model file) first: a bad setting fails before a camera opens.
     detector = make_detector(args.detector, ball_model=args.ball_model)
+    source = open_source(args.source)
     writer: Any = None
     out_dir: Path | None = None
     out_file: Path | None = None

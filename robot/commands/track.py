@@ -40,6 +40,9 @@ def register(sub: Any) -> None:
         help="ball detector (vision.make_detector; default: the paper's pipeline)",
     )
     p.add_argument(
+        "--ball-model", metavar="JSON", help="ball model from `fuzzytrack vision-fit` (default: shipped)"
+    )
+    p.add_argument(
         "--frame-period-ms",
         type=float,
         default=1000 / 30,
@@ -64,10 +67,10 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _make_detector(name: str) -> Any:
+def _make_detector(name: str, ball_model: str | None) -> Any:
     from vision import make_detector
 
-    return make_detector(name)
+    return make_detector(name, ball_model=ball_model)
 
 
 def _opencv_display() -> Any:
@@ -117,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--ack-wait-ms must be >= 0, got {args.ack_wait_ms}")
     controller = make_controller(args.controller, rules=args.rules)
     rule_file = args.rules if args.rules is not None else getattr(controller, "rule_file", None)
-    detector = _make_detector(args.detector)
+    detector = _make_detector(args.detector, args.ball_model)
     source = open_source(args.source)
     display = _opencv_display() if args.display else None
     mode = default_mode(args.controller, on_chip=args.on_chip)

@@ -1,4 +1,4 @@
-"""``fuzzytrack detect`` and ``fuzzytrack vision-eval``: JSON schema, annotation, bad input."""
+"""``fuzzytrack detect``, ``vision-eval`` and ``vision-fit``: JSON schema, annotation, bad input."""
 
 from __future__ import annotations
 
@@ -109,4 +109,53 @@ def test_ball_free_with_labels_is_a_usage_error(tmp_path: Path, capsys: pytest.C
 
 def test_help_lists_the_vision_commands() -> None:
     r = _run("--help")
-    assert r.returncode == 0 and "detect" in r.stdout and "vision-eval" in r.stdout
+    assert (
+        r.returncode == 0 and "detect" in r.stdout and "vision-eval" in r.stdout and "vision-fit" in r.stdout
+    )
+
+
+def _labelled(root: Path) -> Path:
+    """Six photos of one textured ball r=30 each, with a ball-coloured bar in the ball-free strip."""
+    rows = []
+    for i in range(6):
+        img = draw_ball(clutter(seed=40 + i), 440.0, 240.0, 30.0)
+        cv2.rectangle(img, (40, 100 + 30 * i), (300, 130 + 30 * i), (60, 215, 200), -1)
+        cv2.imwrite(str(root / f"q{i}.png"), img)
+        rows.append(f"q{i}.png,640,480,410,210,471,271")
+    labels = root / "labels.csv"
+    labels.write_text("filename,width,height,xmin,ymin,xmax,ymax\n" + "\n".join(rows) + "\n")
+    return labels
+
+
+def test_vision_fit_writes_a_model_the_other_commands_use(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    labels = _labelled(tmp_path)
+    out = tmp_path / "model.json"
+    args = ["vision-fit", str(labels), "--out", str(out), "--cv", "3", "--repeats", "1", "--json", "--quiet"]
+    assert main(args) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["photos"] == 6 and rec["ball_candidates"] == 6
+    assert rec["training_recall_iou50"] == 1.0 and rec["training_false_positive_rate"] == 0.0
+    assert rec["mean_held_out_recall_iou50"] == 1.0 and rec["cv_folds"] == 3
+    model = json.loads(out.read_text())
+    assert model["format"] == "fuzzytrack-ball-model/1" and model["provenance"]["photos"] == 6
+    assert main(["vision-eval", str(labels), "--ball-model", str(out), "--json", "--quiet"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["recall_iou50"] == 1.0 and ev["false_positives"] == 0
+    assert main(["detect", str(tmp_path / "q0.png"), "--ball-model", str(out), "--json", "--quiet"]) == 0
+    assert json.loads(capsys.readouterr().out)["found"] is True
+
+
+def test_vision_fit_and_ball_model_bad_input(tmp_path: Path) -> None:
+    r = _run("vision-fit", str(tmp_path / "none.csv"))
+    assert r.returncode == 1 and r.stderr.strip().splitlines() == [
+        f"fuzzytrack vision-fit: error: {tmp_path / 'none.csv'}: no such file"
+    ]
+    r = _run("vision-fit", str(tmp_path / "none.csv"), "--max-false-positives", "1.5")
+    assert r.returncode == 2 and "--max-false-positives must be in [0, 1)" in r.stderr
+    bad = tmp_path / "model.json"
+    bad.write_text('{"format": "fuzzytrack-ball-model/1", "features": []}')
+    r = _run("detect", str(tmp_path), "--ball-model", str(bad))
+    assert r.returncode == 1 and len(r.stderr.strip().splitlines()) == 1
+    assert str(bad) in r.stderr and "field 'features'" in r.stderr and "Traceback" not in r.stderr
