@@ -37,8 +37,29 @@ __all__ = [
 Setting = Mapping[str, Any]
 
 
+class _HeldOutRates:
+    """Rates of a fold's held-out counts (``test_photos``, ``test_hits``, ``test_negatives``,
+    ``test_false_positives``), shared by :class:`FoldResult` and :class:`ModelFold`."""
+
+    __slots__ = ()
+    test_photos: int
+    test_hits: int
+    test_negatives: int
+    test_false_positives: int
+
+    @property
+    def test_recall(self) -> float:
+        """Held-out hits / held-out photos."""
+        return self.test_hits / self.test_photos if self.test_photos else 0.0
+
+    @property
+    def test_false_positive_rate(self) -> float:
+        """Held-out false positives / held-out ball-free crops."""
+        return self.test_false_positives / self.test_negatives if self.test_negatives else 0.0
+
+
 @dataclass(frozen=True, slots=True)
-class FoldResult:
+class FoldResult(_HeldOutRates):
     """One fold: the setting chosen on the training photos and its scores.
 
     Parameters
@@ -58,16 +79,6 @@ class FoldResult:
     test_hits: int
     test_negatives: int
     test_false_positives: int
-
-    @property
-    def test_recall(self) -> float:
-        """Held-out hits / held-out photos."""
-        return self.test_hits / self.test_photos if self.test_photos else 0.0
-
-    @property
-    def test_false_positive_rate(self) -> float:
-        """Held-out false positives / held-out ball-free crops."""
-        return self.test_false_positives / self.test_negatives if self.test_negatives else 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -219,7 +230,7 @@ def cross_validate(
 
 
 @dataclass(frozen=True, slots=True)
-class ModelFold:
+class ModelFold(_HeldOutRates):
     """One fold of :func:`cross_validate_ball_model`: the model fitted on the others, scored on it.
 
     Parameters
@@ -239,16 +250,6 @@ class ModelFold:
     test_hits: int
     test_negatives: int
     test_false_positives: int
-
-    @property
-    def test_recall(self) -> float:
-        """Held-out hits / held-out photos."""
-        return self.test_hits / self.test_photos if self.test_photos else 0.0
-
-    @property
-    def test_false_positive_rate(self) -> float:
-        """Held-out false positives / held-out ball-free crops."""
-        return self.test_false_positives / self.test_negatives if self.test_negatives else 0.0
 
 
 @dataclass(frozen=True, slots=True)

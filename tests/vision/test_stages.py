@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import cv2
@@ -154,10 +155,33 @@ def test_params_validation_and_scaling() -> None:
         PaperParams(mean_kernel=4)
     with pytest.raises(ValueError, match="min_radius_px"):
         PaperParams(min_radius_px=300.0)
+    with pytest.raises(ValueError, match="min_log_odds must be finite"):
+        PaperParams(min_log_odds=float("nan"))
+    with pytest.raises(ValueError, match="pixel_scale must be positive"):
+        PaperParams(pixel_scale=0.0)
+    with pytest.raises(ValueError, match="grow_radii"):
+        PaperParams(grow_radii=0.5)
     half = PaperParams().scaled(0.5)
     assert half.min_radius_px == PaperParams().min_radius_px / 2
     assert half.mean_kernel % 2 == 1
     assert half.emphasis_high == PaperParams().emphasis_high
+    # The ball model measures radii in full-resolution pixels: a shrunk image says so.
+    assert half.pixel_scale == 2.0 and half.scaled(0.5).pixel_scale == 4.0
+
+
+def test_a_shrunk_ball_scores_as_the_full_size_one() -> None:
+    # pixel_scale puts the radius back in full-resolution pixels before the model sees it,
+    # so the same ball at half size (FastDetector's coarse search) keeps its log-odds
+    # up to what shrinking does to its outline.
+    img = draw_ball(clutter(seed=3), 320.0, 240.0, 40.0)
+    small = cv2.resize(img, (320, 240), interpolation=cv2.INTER_AREA)
+    full = _check(img, PaperParams())[0]
+    coarse = PaperParams().scaled(0.5)
+    half = _check(small, coarse)[0]
+    unscaled = _check(small, dataclasses.replace(coarse, pixel_scale=1.0))[0]
+    assert half.radius_px == pytest.approx(20.0, abs=1.0)
+    assert half.features(2.0)[6] == pytest.approx(full.features()[6], abs=0.06)  # log radius
+    assert abs(half.log_odds - full.log_odds) < abs(unscaled.log_odds - full.log_odds)
 
 
 def test_centre_of_gravity_is_the_pixel_mean() -> None:
