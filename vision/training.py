@@ -309,6 +309,11 @@ def fit_ball_model(
     x, y = table.features[rows], table.ball[rows]
     if not y.any():
         raise ValueError(f"{table.labels.path}: no candidate of these photos is a ball: nothing to fit")
+    if y.all():
+        raise ValueError(
+            f"{table.labels.path}: every candidate of these photos is a ball (no ball-free crop "
+            "and no other object): nothing to tell balls from"
+        )
     mean = x.mean(axis=0)
     scale = x.std(axis=0)
     scale[scale <= 1e-12] = 1.0  # a constant feature carries no evidence

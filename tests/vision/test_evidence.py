@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -152,6 +153,25 @@ def test_fit_on_a_tiny_set_agrees_with_the_detector(tmp_path: Path) -> None:
     assert "mean held-out recall 100.0 %" in cv.table()
     with pytest.raises(ValueError, match=r"folds must be in 2\.\.8"):
         cross_validate_ball_model(table, folds=9)
+
+
+def test_fitting_needs_balls_and_non_balls(tmp_path: Path) -> None:
+    labels = _blob_set(tmp_path)
+    table = collect_candidates(labels, progress=False)
+    only_balls = dataclasses.replace(
+        table,
+        features=table.features[table.ball],
+        photo=table.photo[table.ball],
+        in_crop=table.in_crop[table.ball],
+        ball=table.ball[table.ball],
+    )
+    with pytest.raises(ValueError, match=r"labels\.csv: every candidate of these photos is a ball"):
+        fit_ball_model(only_balls)
+    no_balls = dataclasses.replace(table, ball=np.zeros_like(table.ball))
+    with pytest.raises(ValueError, match=r"labels\.csv: no candidate of these photos is a ball"):
+        fit_ball_model(no_balls)
+    with pytest.raises(ValueError, match="max_false_positives must be in"):
+        fit_ball_model(table, max_false_positives=1.0)
 
 
 def test_grid_cross_validation_still_chooses_settings(tmp_path: Path) -> None:
