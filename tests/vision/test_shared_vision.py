@@ -69,10 +69,13 @@ def test_the_shipped_ball_model_refits_and_holds_out(photos: Path) -> None:
     refit = fit_ball_model(
         table, l2=shipped.provenance["l2"], max_false_positives=shipped.provenance["max_false_positives"]
     )
+    # A stage change (or an OpenCV release that moves a contour) shows up here first:
+    # regenerate with the command in the model's provenance and review the vision figures.
+    hint = f"shipped ball model is stale: rerun `{shipped.provenance['fitted_by']}`"
     for name in ("mean", "scale", "low", "high", "weights"):
         assert getattr(refit, name) == pytest.approx(
             getattr(shipped, name), rel=VISION_MODEL_REFIT_RTOL, abs=1e-9
-        )
+        ), hint
     assert refit.min_log_odds == pytest.approx(shipped.min_log_odds, rel=VISION_MODEL_REFIT_RTOL)
     # ... and the procedure meets issue 3's targets on photos it was not fitted on.
     cv = cross_validate_ball_model(table, folds=5, repeats=4)
