@@ -2,16 +2,25 @@
 
     .venv/bin/python benchmarks/vision.py [--video FILE] [--frames N] [--json]
 
-Single-threaded (``cv2.setNumThreads(1)``).  Each frame is decoded outside the timing
-and then given to every detector in turn (the order rotates from frame to frame so
-that none is always first after the decode), so all detectors see the same frames
-under the same machine load; the fast tracker keeps its state from frame to frame as
-it would in the tracking loop.  The video is played ``--rounds`` times (detectors reset
-at the start of each, so every round repeats the same work) and each frame's time is
-the least over the rounds: on a shared machine that drops the moments when another
-process had the core.  Prints, per detector, the median and 90th percentile of those
-milliseconds per frame, the fraction of frames with a detection, and the ratio
-baseline median / detector median (how many times faster than the baseline).
+Single-threaded (``cv2.setNumThreads(1)``), decoding outside the timing.  Each frame is
+decoded and then given to every detector in turn (the order rotating from frame to frame
+so that none is always first after the decode): all detectors see the same frames under
+the same moment's machine load -- this shared machine's speed drifts by 20 % over
+seconds -- and find the frame warm in the cache, as the tracking loop finds the frame
+the camera just delivered.  ``--chunk N`` lets each detector run N consecutive frames
+before the next takes over; ``--chunk 0`` plays the whole video per detector.  Both are
+for exploring the measurement, not for the targets: chunks of many frames no longer fit
+in the cache, which flatters a detector that reads only a window of each frame (the fast
+tracker) against one that reads all of it; whole plays let the load drift between
+detectors.
+
+The fast tracker keeps its state from frame to frame as it would in the tracking loop.
+The video is played ``--rounds`` times (detectors reset at the start of each, so every
+round repeats the same work) and each frame's time is the least over the rounds: on a
+shared machine that drops the moments when another process had the core.  Prints, per
+detector, the median and 90th percentile of those milliseconds per frame, the fraction
+of frames with a detection, and the ratio baseline median / detector median (how many
+times faster than the baseline).
 
 Targets from issue 3: PaperDetector no slower than the baseline (ratio >= 1),
 FastDetector at least 4x faster (ratio >= 4).
@@ -46,6 +55,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--rounds", type=int, default=3, help="plays of the video; least time per frame (default 3)"
     )
+    ap.add_argument(
+        "--chunk",
+        type=int,
+        default=1,
+        metavar="N",
+        help="frames each detector runs before the next takes over (default 1: every frame to "
+        "every detector in turn; 0: whole plays; see the notes)",
+    )
     ap.add_argument("--json", action="store_true", help="print the results as one JSON object")
     args = ap.parse_args(argv)
     if not args.video.is_file():
@@ -55,27 +72,51 @@ def main(argv: list[str] | None = None) -> int:
     if args.rounds < 1:
         print("benchmarks/vision.py: --rounds must be at least 1", file=sys.stderr)
         return 2
+    if args.chunk < 0:
+        print("benchmarks/vision.py: --chunk must be 0 (whole plays) or more", file=sys.stderr)
+        return 2
     detectors: list[Detector] = [HsvDetector(), PaperDetector(), FastDetector()]
     rounds: dict[str, list[list[float]]] = {d.name: [] for d in detectors}
     found: dict[str, int] = {d.name: 0 for d in detectors}
     n = 0
+
+    def run(d: Detector, images: list[np.ndarray], first_round: bool) -> None:
+        for image in images:
+            t0 = time.perf_counter()
+            det = d.detect(image)
+            rounds[d.name][-1].append(time.perf_counter() - t0)
+            if first_round:
+                found[d.name] += det.found
+
     for rnd in range(args.rounds):
         for d in detectors:
             d.reset()
             rounds[d.name].append([])
-        n = 0
+        if args.chunk == 0:  # whole plays, one detector after the other
+            k = rnd % len(detectors)
+            for d in detectors[k:] + detectors[:k]:
+                n = 0
+                for fr in open_source(args.video):
+                    if args.frames and n >= args.frames:
+                        break
+                    run(d, [fr.image], rnd == 0)
+                    n += 1
+            continue
+        n, chunk, index = 0, [], 0
         for fr in open_source(args.video):
             if args.frames and n >= args.frames:
                 break
-            image = fr.image
-            k = n % len(detectors)
-            for d in detectors[k:] + detectors[:k]:
-                t0 = time.perf_counter()
-                det = d.detect(image)
-                rounds[d.name][-1].append(time.perf_counter() - t0)
-                if rnd == 0:
-                    found[d.name] += det.found
+            chunk.append(fr.image)
             n += 1
+            if len(chunk) == args.chunk:
+                k = (index + rnd) % len(detectors)
+                for d in detectors[k:] + detectors[:k]:
+                    run(d, chunk, rnd == 0)
+                chunk, index = [], index + 1
+        if chunk:
+            k = (index + rnd) % len(detectors)
+            for d in detectors[k:] + detectors[:k]:
+                run(d, chunk, rnd == 0)
     times = {name: np.min(np.array(r), axis=0) for name, r in rounds.items()}
     base = float(np.median(times["hsv"]))
     results = {}
@@ -92,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             "video": str(args.video),
             "frames": n,
             "rounds": args.rounds,
+            "chunk": args.chunk,
             "threads": 1,
             "detectors": results,
         }
@@ -99,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(
         f"{args.video.name}: {n} frames x {args.rounds} rounds (least time per frame), "
-        "cv2.setNumThreads(1), decoding excluded"
+        f"chunks of {args.chunk or 'all'} frames, cv2.setNumThreads(1), decoding excluded"
     )
     print(f"{'detector':10} {'median ms':>10} {'p90 ms':>8} {'detected':>9} {'x faster than hsv':>18}")
     for name, r in results.items():
