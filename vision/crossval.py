@@ -19,11 +19,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from tqdm import tqdm
 
 from vision.detector import Detector
 from vision.evaluate import LabelSet, PhotoEvaluation, evaluate_photos, load_labels
-from vision.training import CandidateTable, choose_threshold, fit_ball_model, photo_outcomes
+from vision.training import CandidateTable, fit_ball_model, photo_outcomes
 
 __all__ = [
     "CrossValidation",
@@ -58,6 +59,23 @@ class _HeldOutRates:
         return self.test_false_positives / self.test_negatives if self.test_negatives else 0.0
 
 
+class _FoldMeans:
+    """Means over ``folds`` (a list of :class:`_HeldOutRates`), shared by both cross-validations."""
+
+    __slots__ = ()
+    folds: Sequence[_HeldOutRates]
+
+    @property
+    def mean_test_recall(self) -> float:
+        """Mean over the folds of the held-out recall at IoU >= 0.5."""
+        return float(np.mean([f.test_recall for f in self.folds]))
+
+    @property
+    def mean_test_false_positive_rate(self) -> float:
+        """Mean over the folds of the held-out false-positive rate on ball-free crops."""
+        return float(np.mean([f.test_false_positive_rate for f in self.folds]))
+
+
 @dataclass(frozen=True, slots=True)
 class FoldResult(_HeldOutRates):
     """One fold: the setting chosen on the training photos and its scores.
@@ -82,7 +100,7 @@ class FoldResult(_HeldOutRates):
 
 
 @dataclass(frozen=True, slots=True)
-class CrossValidation:
+class CrossValidation(_FoldMeans):
     """Held-out scores of choosing a setting from ``grid`` by k-fold cross-validation.
 
     Parameters
@@ -102,16 +120,6 @@ class CrossValidation:
     full: list[tuple[float, float]]
     folds: list[FoldResult]
     chosen: int
-
-    @property
-    def mean_test_recall(self) -> float:
-        """Mean over the folds of the held-out recall at IoU >= 0.5."""
-        return float(np.mean([f.test_recall for f in self.folds]))
-
-    @property
-    def mean_test_false_positive_rate(self) -> float:
-        """Mean over the folds of the held-out false-positive rate on ball-free crops."""
-        return float(np.mean([f.test_false_positive_rate for f in self.folds]))
 
     def table(self) -> str:
         """The folds and the means as text."""
@@ -137,6 +145,16 @@ class CrossValidation:
                 f"setting {k}: {self.grid[k]} (all photos: recall {100 * r:.1f} %, FP {100 * fp:.1f} %)"
             )
         return "\n".join(lines)
+
+
+def _splits(who: str, n: int, folds: int, repeats: int, seed: int) -> list[npt.NDArray[np.int64]]:
+    """``repeats`` random splits of ``n`` photos into ``folds`` parts: the held-out parts, in order."""
+    if not 2 <= folds <= n:
+        raise ValueError(f"{who}: folds must be in 2..{n} (the number of photos), got {folds}")
+    if repeats < 1:
+        raise ValueError(f"{who}: repeats must be at least 1, got {repeats}")
+    rng = np.random.default_rng(seed)
+    return [p for _ in range(repeats) for p in np.array_split(rng.permutation(n), folds)]
 
 
 def _choose(scores: Sequence[tuple[float, float]], max_false_positives: float) -> int:
@@ -196,18 +214,13 @@ def cross_validate(
         raise ValueError("cross_validate: the grid of settings is empty")
     ls = labels if isinstance(labels, LabelSet) else load_labels(labels)
     n = len(ls.images)
-    if not 2 <= folds <= n:
-        raise ValueError(f"cross_validate: folds must be in 2..{n} (the number of photos), got {folds}")
-    if repeats < 1:
-        raise ValueError(f"cross_validate: repeats must be at least 1, got {repeats}")
+    parts = _splits("cross_validate", n, folds, repeats, seed)  # checked before the long runs
     evals: list[PhotoEvaluation] = []
     for setting in tqdm(grid, desc="settings", unit="setting", disable=not progress):
         evals.append(evaluate_photos(make(setting), ls, progress=False))
     hit = np.array([[o.hit for o in e.outcomes] for e in evals], dtype=bool)
     neg = np.array([[o.crop_found is not None for o in e.outcomes] for e in evals], dtype=bool)
     fp = np.array([[bool(o.crop_found) for o in e.outcomes] for e in evals], dtype=bool)
-    rng = np.random.default_rng(seed)
-    parts = [p for _ in range(repeats) for p in np.array_split(rng.permutation(n), folds)]
     everything = np.arange(n)
     full = [_rates(hit[k], neg[k], fp[k], everything) for k in range(len(grid))]
     results = []
@@ -253,7 +266,7 @@ class ModelFold(_HeldOutRates):
 
 
 @dataclass(frozen=True, slots=True)
-class ModelCrossValidation:
+class ModelCrossValidation(_FoldMeans):
     """Held-out scores of fitting the ball model (:mod:`vision.training`) by k-fold cross-validation.
 
     Parameters
@@ -267,28 +280,6 @@ class ModelCrossValidation:
     folds: list[ModelFold]
     l2: float
     max_false_positives: float
-
-    @property
-    def mean_test_recall(self) -> float:
-        """Mean over the folds of the held-out recall at IoU >= 0.5."""
-        return float(np.mean([f.test_recall for f in self.folds]))
-
-    @property
-    def mean_test_false_positive_rate(self) -> float:
-        """Mean over the folds of the held-out false-positive rate on ball-free crops."""
-        return float(np.mean([f.test_false_positive_rate for f in self.folds]))
-
-    @property
-    def pooled_test_recall(self) -> float:
-        """All held-out hits over all held-out photos (each photo counted once per split)."""
-        return sum(f.test_hits for f in self.folds) / max(1, sum(f.test_photos for f in self.folds))
-
-    @property
-    def pooled_test_false_positive_rate(self) -> float:
-        """All held-out false positives over all held-out crops."""
-        return sum(f.test_false_positives for f in self.folds) / max(
-            1, sum(f.test_negatives for f in self.folds)
-        )
 
     def table(self) -> str:
         """The folds and the means as text."""
@@ -338,28 +329,20 @@ def cross_validate_ball_model(
     ModelCrossValidation
     """
     n = table.photos
-    if not 2 <= folds <= n:
-        raise ValueError(
-            f"cross_validate_ball_model: folds must be in 2..{n} (the number of photos), got {folds}"
-        )
-    if repeats < 1:
-        raise ValueError(f"cross_validate_ball_model: repeats must be at least 1, got {repeats}")
-    rng = np.random.default_rng(seed)
-    parts = [p for _ in range(repeats) for p in np.array_split(rng.permutation(n), folds)]
+    parts = _splits("cross_validate_ball_model", n, folds, repeats, seed)
     out = []
     for part in parts:
         train = np.setdiff1d(np.arange(n), part)
         model = fit_ball_model(table, photos=train, l2=l2, max_false_positives=max_false_positives)
-        scores = model.log_odds_many(table.features)
         t = model.min_log_odds
-        tr = choose_threshold(*photo_outcomes(table, scores, train), max_false_positives)
-        best, hit, crop = photo_outcomes(table, scores, np.sort(part))
+        best, hit, crop = photo_outcomes(table, model.log_odds_many(table.features), np.sort(part))
         negs = crop[~np.isnan(crop)]
         out.append(
             ModelFold(
                 min_log_odds=t,
-                train_recall=tr.recall,
-                train_false_positive_rate=tr.false_positive_rate,
+                # The fit chose its threshold on these photos and recorded what it scored there.
+                train_recall=model.provenance["training_recall_iou50"],
+                train_false_positive_rate=model.provenance["training_false_positive_rate"],
                 test_photos=len(part),
                 test_hits=int(np.sum(hit & (best >= t))),
                 test_negatives=len(negs),

@@ -37,7 +37,7 @@ import hashlib
 import json
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -63,6 +63,7 @@ __all__ = [
     "evaluate_video",
     "load_ball_free",
     "load_labels",
+    "negative_crop",
     "read_image",
     "unlabelled_ball_images",
 ]
@@ -259,6 +260,24 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def negative_crop(
+    item: LabelledImage,
+    path: Path,
+    *,
+    unlabelled: Mapping[str, str],
+    margin_px: int = 4,
+    min_side_px: int = 64,
+) -> tuple[int, int, int, int] | None:
+    """The ball-free crop that is a photo's negative (:func:`ball_free_crop`), or None.
+
+    None also for a photo listed in ``unlabelled`` (:func:`unlabelled_ball_images`) with
+    the same sha256: it shows a ball without a box.  Only listed photos are hashed.
+    """
+    if item.filename in unlabelled and unlabelled[item.filename] == _sha256(path):
+        return None
+    return ball_free_crop(item.width, item.height, item.boxes, margin_px=margin_px, min_side_px=min_side_px)
+
+
 @dataclass(frozen=True, slots=True)
 class ImageOutcome:
     """What the detector did on one photo and on its ball-free crop."""
@@ -435,9 +454,9 @@ def evaluate_photos(
             errors.append(err)
         crop = None
         crop_found: bool | None = None
-        if negatives and skip_negative.get(item.filename) != _sha256(path):
-            crop = ball_free_crop(
-                item.width, item.height, item.boxes, margin_px=margin_px, min_side_px=min_side_px
+        if negatives:
+            crop = negative_crop(
+                item, path, unlabelled=skip_negative, margin_px=margin_px, min_side_px=min_side_px
             )
             if crop is not None:
                 x0, y0, x1, y1 = crop

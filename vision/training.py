@@ -33,9 +33,9 @@ from tqdm import tqdm
 
 from vision.evaluate import (
     LabelSet,
-    ball_free_crop,
     box_iou,
     load_labels,
+    negative_crop,
     read_image,
     unlabelled_ball_images,
 )
@@ -129,7 +129,7 @@ def collect_candidates(
     params : PaperParams, keyword-only
         Pipeline settings (their ``model`` is replaced by :func:`neutral_model`).
     margin_px, min_side_px : int, keyword-only
-        Crop settings, as in :func:`vision.evaluate.ball_free_crop`.
+        Crop settings, as in :func:`vision.evaluate.negative_crop`.
     progress : bool, keyword-only
         Show a progress bar on stderr.
 
@@ -164,9 +164,7 @@ def collect_candidates(
             photo.append(i)
             in_crop.append(False)
             ball.append(iou >= 0.5)
-        crop = None
-        if skip.get(item.filename) != hashlib.sha256(path.read_bytes()).hexdigest():
-            crop = ball_free_crop(w, h, item.boxes, margin_px=margin_px, min_side_px=min_side_px)
+        crop = negative_crop(item, path, unlabelled=skip, margin_px=margin_px, min_side_px=min_side_px)
         has_crop.append(crop is not None)
         if crop is not None:
             x0, y0, x1, y1 = crop

@@ -49,18 +49,21 @@ def run(args: argparse.Namespace) -> int:
     from robot.cli import CliError
     from vision import make_detector, open_source
     from vision.evaluate import evaluate_photos, evaluate_video, load_ball_free, load_labels
+    from vision.evidence import BallModel
 
     names = args.detector or ["paper"]
     data = Path(args.data)
     if not data.exists():
         raise OSError(f"{data}: no such file")
+    # Read once, shared by every detector scored.
+    model = BallModel.load(args.ball_model) if args.ball_model else None
     if data.suffix.lower() == ".csv":
         if args.ball_free:
             raise CliError("--ball-free applies to a video, not to a labels file", code=2)
         labels = load_labels(data, strict=args.strict)
         for name in names:
             res = evaluate_photos(
-                make_detector(name, ball_model=args.ball_model), labels, progress=not args.quiet
+                make_detector(name, ball_model=model), labels, progress=not args.quiet
             )
             if args.json:
                 print(json.dumps(res.to_dict() if args.per_image else res.summary()))
@@ -77,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     for name in names:
         with open_source(data) as src:
             vres = evaluate_video(
-                make_detector(name, ball_model=args.ball_model),
+                make_detector(name, ball_model=model),
                 src,
                 spans,
                 name=str(data),

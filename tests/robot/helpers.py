@@ -10,6 +10,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from tests.vision.scenes import FELT_TEXTURE
+
 REPO = Path(__file__).resolve().parents[2]
 #: The protocol test vectors shared with the firmware's host tests (firmware/PROTOCOL.md).
 VECTORS = REPO / "firmware" / "protocol" / "vectors.txt"
@@ -74,13 +76,12 @@ def ball_image(x_px: int, radius_px: int, *, width: int = 640, height: int = 480
     img = np.full((height, width, 3), 200, np.uint8)
     if radius_px > 0:
         # BGR of a yellow-green tennis ball (R 160, G 230, B 80), what vision's detectors look
-        # for, with felt texture: the detector's ball model (vision.evidence) has learnt from
-        # real photos that a perfectly flat colour is paint or print more often than felt.
+        # for, with the felt texture of tests.vision.scenes.FELT_TEXTURE (see there why).
         disk = np.zeros((height, width), np.uint8)
         cv2.circle(disk, (x_px, height // 2), radius_px, 255, -1)
         inside = disk > 0
         rng = np.random.default_rng([x_px, radius_px])
-        felt = np.array([80.0, 230.0, 160.0]) + rng.normal(0.0, 10.0, (int(inside.sum()), 3))
+        felt = np.array([80.0, 230.0, 160.0]) + rng.normal(0.0, FELT_TEXTURE, (int(inside.sum()), 3))
         img[inside] = felt.clip(0, 255).astype(np.uint8)
     return img
 
