@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/loop.py [--frames N] [--video FILE]
 
-Runs :func:`robot.track.run_track` over the first ``N`` frames of the shared webcam
+Runs :func:`fuzzytrack.robot.track.run_track` over the first ``N`` frames of the shared webcam
 video with the paper's detector, against ``fuzzytrack virtual-robot`` (the host-built
 firmware on a real pty, in its own process as a real robot would be), for each
 controller and mode, and once without a link.  For every run it prints the mean loop
@@ -68,10 +68,10 @@ def _run(
     ack_wait: float | None,
     clock: Callable[[], float],
 ) -> dict[str, float]:
-    from robot.controllers import make_controller
-    from robot.link import SerialLink
-    from robot.runlog import read_runlog
-    from robot.track import run_track
+    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.robot.link import SerialLink
+    from fuzzytrack.robot.track import run_track
+    from fuzzytrack.runlog import read_runlog
     from vision import PaperDetector, open_source
 
     link = SerialLink(port, stderr=None) if port is not None else None
@@ -112,10 +112,10 @@ def _run(
 
 def _parts(port: str, log_dir: Path) -> None:
     """Each overhead part on its own, over a fixed set of measurements."""
-    from robot import protocol as P
-    from robot.controllers import make_controller
-    from robot.link import SerialLink
-    from robot.runlog import FrameRecord, RunHeader, RunLogWriter
+    from fuzzytrack.robot import protocol as P
+    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.robot.link import SerialLink
+    from fuzzytrack.runlog import FrameRecord, RunHeader, RunLogWriter
 
     inputs = [((i % 41) * 15.0 - 300.0, float((i * 7) % 250), i % 9 != 0) for i in range(2000)]
 

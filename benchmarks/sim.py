@@ -20,12 +20,12 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
 from fuzzy.controller import Controller  # noqa: E402
-from robot.sim import Scenario, SimConfig, load_scenarios, simulate  # noqa: E402
-from robot.sim.render import VisionSensor  # noqa: E402
+from fuzzytrack.sim import Scenario, SimConfig, load_scenarios, simulate  # noqa: E402
+from fuzzytrack.sim.render import VisionSensor  # noqa: E402
 
 
 def _controllers() -> list[Controller]:
-    from robot.controllers import make_controller
+    from fuzzytrack.robot.controllers import make_controller
 
     out: list[Controller] = [make_controller("crisp")]
     try:

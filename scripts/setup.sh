@@ -31,7 +31,7 @@ if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv" >&2
   python3 -m venv .venv
 fi
-if ! .venv/bin/python -c 'import fuzzy, vision, codegen, robot, pytest, skfuzzy, cv2, serial, control' 2>/dev/null \
+if ! .venv/bin/python -c 'import fuzzy, vision, codegen, fuzzytrack, pytest, skfuzzy, cv2, serial, control' 2>/dev/null \
    || [ pyproject.toml -nt .venv/.fuzzytrack-installed ]; then
   echo "setup: installing fuzzytrack and its test dependencies into .venv" >&2
   .venv/bin/python -m pip install -q --upgrade pip

@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from robot.commands.notebooks import NOTEBOOK_NAMES
+from fuzzytrack.cli.notebooks import NOTEBOOK_NAMES
 from tests.conftest import REPO, shared_root
 
 nbformat = pytest.importorskip("nbformat")
@@ -147,7 +147,7 @@ def test_tables_written_and_firmware_cells(executed: dict[str, Any]) -> None:
     for f in ("fuzzy_tables.c", "fuzzy_tables.h", "report.json"):
         assert (out / "tables" / f).is_file(), f
     text = _all_text(executed["02_generate_pic_tables.ipynb"])
-    from robot.firmware import ToolchainError, find_toolchain
+    from fuzzytrack.pic.firmware import ToolchainError, find_toolchain
 
     try:
         find_toolchain(need_gpsim=True)
@@ -173,7 +173,7 @@ def test_comparison_writes_report_and_logs(executed: dict[str, Any]) -> None:
 
 
 def test_cli_lists_notebooks_command(capsys: pytest.CaptureFixture[str]) -> None:
-    from robot.cli import main
+    from fuzzytrack.cli import main
 
     with pytest.raises(SystemExit) as exc:
         main(["--help"])
@@ -182,7 +182,7 @@ def test_cli_lists_notebooks_command(capsys: pytest.CaptureFixture[str]) -> None
 
 
 def test_cli_prints_the_jupyter_command(capsys: pytest.CaptureFixture[str]) -> None:
-    from robot.cli import main
+    from fuzzytrack.cli import main
 
     assert main(["notebooks", "--print-command", "--no-browser"]) == 0
     out = capsys.readouterr().out
@@ -193,7 +193,7 @@ def test_cli_prints_the_jupyter_command(capsys: pytest.CaptureFixture[str]) -> N
 def test_cli_without_jupyterlab_names_the_dev_extra(capsys: pytest.CaptureFixture[str]) -> None:
     import importlib.util
 
-    from robot.cli import main
+    from fuzzytrack.cli import main
 
     if importlib.util.find_spec("jupyterlab") is not None:
         pytest.skip("jupyterlab is installed here (dev extra); the missing-jupyterlab message cannot show")
@@ -206,7 +206,7 @@ def test_cli_without_jupyterlab_names_the_dev_extra(capsys: pytest.CaptureFixtur
 def test_cli_folder_without_notebooks_is_a_one_line_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from robot.cli import main
+    from fuzzytrack.cli import main
 
     assert main(["notebooks", "--dir", str(tmp_path)]) == 1
     lines = capsys.readouterr().err.strip().splitlines()

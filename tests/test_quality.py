@@ -11,15 +11,15 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("vision", "fuzzy", "codegen", "robot")
+PACKAGES = ("vision", "fuzzy", "codegen", "fuzzytrack")
 
-#: Data flows frame -> vision -> fuzzy -> robot and rules -> fuzzy -> codegen -> firmware;
+#: Data flows frame -> vision -> fuzzy -> fuzzytrack and rules -> fuzzy -> codegen -> firmware;
 #: a package may import only what lies upstream of it.
 ALLOWED: dict[str, set[str]] = {
     "vision": set(),
     "fuzzy": set(),
     "codegen": {"fuzzy"},
-    "robot": {"vision", "fuzzy", "codegen"},
+    "fuzzytrack": {"vision", "fuzzy", "codegen"},
 }
 
 

@@ -14,7 +14,7 @@ from codegen.generate import CANDIDATE_SIZES, choose_grid, parse_error_bound
 from codegen.grid import Grid
 from codegen.report import error_report
 from codegen.tables import build_tables, sample_rule_base
-from robot.cli import main
+from fuzzytrack.cli import main
 from tests.codegen.cbuild import run_c
 from tests.codegen.surfaces import ball_like
 from tests.tolerances import CODEGEN_REPORT_ROUNDING, CODEGEN_TIPPER_INPUT_QUANTISATION
@@ -24,7 +24,7 @@ FUZZYLITE = "reference/fuzzylite"
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "robot.cli", "codegen", *args],
+        [sys.executable, "-m", "fuzzytrack.cli", "codegen", *args],
         capture_output=True,
         text=True,
         timeout=300,

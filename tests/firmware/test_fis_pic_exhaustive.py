@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from robot.firmware import FIRMWARE_DIR, GpsimScript, run_gpsim
+from fuzzytrack.pic.firmware import FIRMWARE_DIR, GpsimScript, run_gpsim
 
 TABLES = FIRMWARE_DIR / "generated"
 PORTS = {"16f877a": "-mpic14", "18f4550": "-mpic16"}

@@ -3,7 +3,7 @@
 * the C unit tests (``make -C firmware host-test``: sanitizers, 100,000 random
   bytes into the parser against a reference model, timing, watchdog);
 * ``libfwhost.so`` through ctypes against independent references:
-  ``robot.stepgen`` tick for tick, the paper's crisp rule as implemented by
+  ``fuzzytrack.sim.stepgen`` tick for tick, the paper's crisp rule as implemented by
   ``fuzzy.CrispController`` (Abdullah et al., section III), the letter rates of
   ``fuzzy.CommandRates``, the shared vectors ``firmware/protocol/vectors.txt``
   (CRCs recomputed here by polynomial division), and the codegen fixed-point
@@ -24,7 +24,7 @@ import pytest
 
 from codegen.fixedpoint import round_half_away
 from fuzzy.crisp import CommandRates, CrispController
-from robot.stepgen import DEFAULT_CONFIG, StepGen, StepGenConfig, TimedTargets, simulate
+from fuzzytrack.sim.stepgen import DEFAULT_CONFIG, StepGen, StepGenConfig, TimedTargets, simulate
 
 REPO = Path(__file__).resolve().parents[2]
 FIRMWARE = REPO / "firmware"

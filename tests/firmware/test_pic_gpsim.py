@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from robot.firmware import (
+from fuzzytrack.pic.firmware import (
     FIRMWARE_DIR,
     INSTALL_COMMAND,
     TARGETS,
@@ -42,7 +42,7 @@ from robot.firmware import (
     parse_uart_bytes,
     run_gpsim,
 )
-from robot.protocol import (
+from fuzzytrack.robot.protocol import (
     REPLY_FLAG_BALL_FOUND,
     REPLY_FLAG_FUZZY,
     REPLY_FLAG_LEGACY,
@@ -323,7 +323,7 @@ def test_missing_toolchain_names_the_install_command(
         build("16f877a")
     with pytest.raises(ToolchainError, match=r"gpsim|sdcc"):
         bench("18f4550")
-    from robot.cli import main
+    from fuzzytrack.cli import main
 
     assert main(["firmware", "build", "--target", "16f877a"]) == 1
     err = capsys.readouterr().err
@@ -415,7 +415,7 @@ def _host_replay(session: Session) -> list[tuple[int, int, int, int]]:
     arrived; the host build (libfwhost.so, the same C compiled by gcc) then runs one
     app_tick per tick like the PIC's timer interrupt.
     """
-    from robot.virtual import HostFirmware, build_host_lib
+    from fuzzytrack.robot.virtual import HostFirmware, build_host_lib
 
     host = HostFirmware(build_host_lib())
     host.reset()
@@ -459,13 +459,13 @@ def test_step_pulses_and_dir_match_the_host_build(session: Session) -> None:
 
 @pytest.mark.toolchain
 def test_step_pulses_and_dir_match_stepgen(session: Session) -> None:
-    """STEP pulses, positions and DIR levels on the pins equal robot.stepgen's, tick by tick.
+    """STEP pulses, positions and DIR levels on the pins equal fuzzytrack.sim.stepgen's, tick by tick.
 
-    robot/stepgen.py is the step-for-step model of firmware/src/stepper.h and the
+    fuzzytrack/sim/stepgen.py is the step-for-step model of firmware/src/stepper.h and the
     watchdog; it gets each valid input's targets (the rates its status reply reports)
     before the tick after which the PIC applied them, and must predict every pulse.
     """
-    from robot.stepgen import StepGen
+    from fuzzytrack.sim.stepgen import StepGen
 
     replies = _replies(session.uart)
     valid = [(k, data) for k, data, ok in _deliveries(session) if ok]

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from fuzzy import FuzzyController, default_rules_path, load
-from robot.cli import main
+from fuzzytrack.cli import main
 
 RULES = str(default_rules_path())
 

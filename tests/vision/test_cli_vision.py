@@ -11,10 +11,10 @@ import cv2
 import numpy as np
 import pytest
 
-from robot.cli import main
+from fuzzytrack.cli import main
 from tests.vision.scenes import clutter, draw_ball
 
-FUZZYTRACK = [sys.executable, "-m", "robot.cli"]
+FUZZYTRACK = [sys.executable, "-m", "fuzzytrack.cli"]
 KEYS = {"frame", "source", "found", "cx_px", "cy_px", "radius_px", "bbox", "box_size_px", "x_offset_px"}
 
 

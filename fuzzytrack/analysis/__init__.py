@@ -1,0 +1,3 @@
+"""Analysis of runs: comparisons, describing functions, reports."""
+
+__all__: list[str] = []

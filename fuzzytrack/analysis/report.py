@@ -1,0 +1,495 @@
+"""Write a comparison as ``report.md``, ``report.html``, ``metrics.csv`` and PNG plots.
+
+Plots (matplotlib, Agg): ``paths.png`` top views of robot and ball per scenario;
+``signals.png`` x-offset and box size over time; ``rates.png`` wheel rates over time;
+``metrics.png`` the metrics side by side; ``describing.png`` the describing-function
+analysis when present; ``replay.png`` agreement matrices of replayed real logs.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fuzzytrack.analysis.compare import Comparison, Trace
+from fuzzytrack.sim.metrics import METRIC_NAMES, MetricSettings
+
+__all__ = ["TABLE_COLUMNS", "ReportFiles", "format_table", "setup_markdown", "write_report"]
+
+#: (metric field, column heading, format) of the printed and written metrics table.
+TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("time_to_acquire_s", "acquire s", "{:.2f}"),
+    ("rms_x_offset_px", "RMS x px", "{:.1f}"),
+    ("rms_box_error_px", "RMS box err px", "{:.1f}"),
+    ("rms_x_in_view_px", "RMS x in view", "{:.1f}"),
+    ("switches_per_s", "switches/s", "{:.2f}"),
+    ("turn_reversals_per_s", "reversals/s", "{:.2f}"),
+    ("rate_tv_per_s", "rate TV/s", "{:.2f}"),
+    ("min_distance_m", "min dist m", "{:.3f}"),
+    ("collision", "collision", "{}"),
+    ("lost_s", "lost s", "{:.2f}"),
+)
+
+
+@dataclass(frozen=True, slots=True)
+class ReportFiles:
+    """Paths of everything :func:`write_report` wrote."""
+
+    markdown: Path
+    html: Path
+    csv: Path
+    plots: tuple[Path, ...]
+
+
+def _fmt(value: Any, spec: str) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float) and math.isnan(value):
+        return "-"
+    return spec.format(value)
+
+
+def _rows(cmp: Comparison) -> list[list[str]]:
+    verdict = {(c.scenario, c.fuzzy): c for c in cmp.claims}
+    rows = []
+    for s in cmp.runs:
+        m = s.metrics.as_dict()
+        claim = verdict.get((s.scenario, s.controller))
+        mark = "" if claim is None else ("holds" if claim.holds else "FAILS")
+        rows.append([s.scenario, s.controller, *(_fmt(m[k], f) for k, _, f in TABLE_COLUMNS), mark])
+    return rows
+
+
+def _headers() -> list[str]:
+    return ["scenario", "controller", *(h for _, h, _ in TABLE_COLUMNS), "claim"]
+
+
+def format_table(cmp: Comparison) -> str:
+    """The metrics table as aligned plain text (one row per run)."""
+    rows = [_headers(), *_rows(cmp)]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = []
+    for i, r in enumerate(rows):
+        lines.append(
+            "  ".join(
+                c.ljust(w) if j < 2 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths, strict=True))
+            )
+        )
+        if i == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def _by_scenario(traces: Sequence[Trace]) -> dict[str, list[Trace]]:
+    out: dict[str, list[Trace]] = {}
+    for t in traces:
+        out.setdefault(t.scenario, []).append(t)
+    return out
+
+
+#: The bands the plots shade and the set-up text names: those of the metric definitions.
+_BANDS = MetricSettings()
+
+_COLOURS = {"crisp": "tab:red", "fuzzy": "tab:blue", "fuzzy-fixed": "tab:green"}
+
+
+def _colour(name: str) -> str:
+    return _COLOURS.get(name, "tab:purple")
+
+
+def _layout(
+    fig: Any,
+    *,
+    left: float = 0.8,
+    right: float = 0.2,
+    top: float = 0.6,
+    bottom: float = 0.6,
+    hspace: float = 0.45,
+    wspace: float = 0.3,
+) -> None:
+    """Fixed margins in inches (``tight_layout`` costs about a second per figure)."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h, hspace=hspace, wspace=wspace
+    )
+
+
+def _plot_paths(groups: dict[str, list[Trace]], path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    n = len(groups)
+    cols = min(4, n)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(4 * cols, 4 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
+    for ax, (name, traces) in zip(axes.flat, groups.items(), strict=False):
+        ball_drawn = False
+        for tr in traces:
+            if not tr.simulated:
+                continue
+            if not ball_drawn:
+                ax.plot(tr.ball_x_m, tr.ball_y_m, color="0.5", lw=2, ls=":", label="ball")
+                ax.plot(tr.ball_x_m[0], tr.ball_y_m[0], "o", color="0.5")
+                ball_drawn = True
+            ax.plot(tr.x_m, tr.y_m, color=_colour(tr.controller), lw=1.2, label=tr.controller)
+            ax.plot(tr.x_m[-1], tr.y_m[-1], "s", color=_colour(tr.controller), ms=4)
+        ax.set_title(name, fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    fig.suptitle("Top view: robot paths (squares: end) and the ball (dotted)")
+    _layout(fig, wspace=0.35)
+    fig.savefig(path, dpi=80)
+    return path
+
+
+def _plot_signals(groups: dict[str, list[Trace]], path: Path, *, rates: bool) -> Path:
+    from matplotlib.figure import Figure
+
+    n = len(groups)
+    fig = Figure(figsize=(12, 2.2 * n))
+    axes = fig.subplots(n, 2, squeeze=False)
+    for row, (name, traces) in enumerate(groups.items()):
+        a0, a1 = axes[row]
+        for tr in traces:
+            c = _colour(tr.controller)
+            if rates:
+                a0.plot(tr.t_s, tr.left_rate, color=c, lw=0.9, label=tr.controller)
+                a1.plot(tr.t_s, tr.right_rate, color=c, lw=0.9, label=tr.controller)
+            else:
+                xo = np.where(tr.found, tr.x_offset_px, np.nan)
+                bs = np.where(tr.found, tr.box_size_px, np.nan)
+                a0.plot(tr.t_s, xo, color=c, lw=0.9, label=tr.controller)
+                a1.plot(tr.t_s, bs, color=c, lw=0.9, label=tr.controller)
+        if rates:
+            a0.set_ylabel(f"{name}\nleft_rate", fontsize=8)
+            a1.set_ylabel("right_rate", fontsize=8)
+            a0.set_ylim(-1.05, 1.05)
+            a1.set_ylim(-1.05, 1.05)
+        else:
+            a0.axhspan(-_BANDS.centre_band_px, _BANDS.centre_band_px, color="0.9", zorder=0)
+            a1.axhspan(_BANDS.stop_min_px, _BANDS.stop_max_px, color="0.9", zorder=0)
+            a1.axhline(_BANDS.target_box_px, color="k", lw=0.6, ls="--")
+            a0.set_ylabel(f"{name}\nx_offset_px", fontsize=8)
+            a1.set_ylabel("box_size_px", fontsize=8)
+        for a in (a0, a1):
+            a.grid(alpha=0.3)
+            a.legend(fontsize=7, loc="upper right")
+    axes[-1][0].set_xlabel("t (s)")
+    axes[-1][1].set_xlabel("t (s)")
+    fig.suptitle(
+        "Wheel rates over time"
+        if rates
+        else f"What the controller saw: x-offset (band ±{_BANDS.centre_band_px:g}) and box size "
+        f"(stop {_BANDS.stop_min_px:g}..{_BANDS.stop_max_px:g})"
+    )
+    _layout(fig, left=0.9, hspace=0.35, wspace=0.2)
+    fig.savefig(path, dpi=80)
+    return path
+
+
+def _plot_metrics(cmp: Comparison, path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    shown = [(k, h) for k, h, _ in TABLE_COLUMNS if k != "collision"]
+    scenarios = list(dict.fromkeys(s.scenario for s in cmp.runs))
+    controllers = list(dict.fromkeys(s.controller for s in cmp.runs))
+    by = {(s.scenario, s.controller): s.metrics.as_dict() for s in cmp.runs}
+    fig = Figure(figsize=(max(8, 1.3 * len(scenarios)), 2.0 * len(shown)))
+    axes = fig.subplots(len(shown), 1, sharex=True)
+    x = np.arange(len(scenarios))
+    w = 0.8 / max(1, len(controllers))
+    for ax, (key, head) in zip(np.atleast_1d(axes), shown, strict=True):
+        for i, c in enumerate(controllers):
+            vals = [float(by.get((s, c), {}).get(key, math.nan)) for s in scenarios]
+            ax.bar(x + (i - (len(controllers) - 1) / 2) * w, vals, w, color=_colour(c), label=c)
+        ax.set_ylabel(head, fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    np.atleast_1d(axes)[0].legend(fontsize=7, ncol=len(controllers))
+    np.atleast_1d(axes)[-1].set_xticks(x, scenarios, rotation=20, fontsize=8)
+    fig.suptitle("Metrics side by side (missing bar: undefined, e.g. never acquired)")
+    _layout(fig, bottom=0.9, hspace=0.15)
+    fig.savefig(path, dpi=80)
+    return path
+
+
+def _plot_replays(cmp: Comparison, path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    n = len(cmp.replays)
+    fig = Figure(figsize=(10, 4 * n))
+    axes = fig.subplots(n, 2, squeeze=False)
+    for row, rp in enumerate(cmp.replays):
+        a0, a1 = axes[row]
+        a0.imshow(rp.matrix, cmap="Blues")
+        for i in range(len(rp.letters)):
+            for j in range(len(rp.letters)):
+                a0.text(j, i, str(rp.matrix[i, j]), ha="center", va="center", fontsize=7)
+        a0.set_xticks(range(len(rp.letters)), rp.letters)
+        a0.set_yticks(range(len(rp.letters)), rp.letters)
+        a0.set_xlabel(f"{rp.fuzzy} (nearest letter)")
+        a0.set_ylabel(rp.crisp)
+        a0.set_title(f"{Path(rp.log).name}: agreement {rp.agreement:.0%}", fontsize=9)
+        a1.scatter(rp.disagree_x_px, rp.disagree_box_px, s=4, color="tab:orange")
+        a1.axvspan(-_BANDS.centre_band_px, _BANDS.centre_band_px, color="0.9", zorder=0)
+        a1.axhspan(_BANDS.stop_min_px, _BANDS.stop_max_px, color="0.85", zorder=0)
+        a1.set_xlim(-320, 320)
+        a1.set_ylim(0, 480)
+        a1.set_xlabel("x_offset_px")
+        a1.set_ylabel("box_size_px")
+        a1.set_title("where they differ", fontsize=9)
+    _layout(fig, top=0.4)
+    fig.savefig(path, dpi=80)
+    return path
+
+
+def _write_csv(cmp: Comparison, path: Path) -> Path:
+    with path.open("w", encoding="utf-8", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["scenario", "controller", "vision", "source", *METRIC_NAMES])
+        for s in cmp.runs:
+            m = s.metrics.as_dict()
+            w.writerow([s.scenario, s.controller, s.vision, s.source, *(m[k] for k in METRIC_NAMES)])
+    return path
+
+
+def write_report(
+    cmp: Comparison, out_dir: str | Path, *, title: str = "fuzzytrack: crisp versus fuzzy", preamble: str = ""
+) -> ReportFiles:
+    """Write the report files into ``out_dir`` (created if missing) and return their paths.
+
+    Parameters
+    ----------
+    cmp : Comparison
+        Runs, claim checks, replays, traces, notes and the optional analysis
+        (an object with ``markdown()`` and ``plot(path)``, e.g.
+        :class:`fuzzytrack.analysis.describing.LimitCycleAnalysis`).
+    out_dir : path
+        Output folder.
+    title, preamble : str
+        Heading and an introductory Markdown paragraph (setup, definitions).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    groups = _by_scenario(cmp.traces)
+    plots: list[Path] = []
+    if any(t.simulated for t in cmp.traces):
+        plots.append(
+            _plot_paths({k: v for k, v in groups.items() if any(t.simulated for t in v)}, out / "paths.png")
+        )
+    if groups:
+        plots.append(_plot_signals(groups, out / "signals.png", rates=False))
+        plots.append(_plot_signals(groups, out / "rates.png", rates=True))
+    if cmp.runs:
+        plots.append(_plot_metrics(cmp, out / "metrics.png"))
+    if cmp.replays:
+        plots.append(_plot_replays(cmp, out / "replay.png"))
+    if cmp.analysis is not None:
+        plots.append(cmp.analysis.plot(out / "describing.png"))
+    csv_path = _write_csv(cmp, out / "metrics.csv")
+
+    md: list[str] = [f"# {title}", ""]
+    if preamble:
+        md += [preamble, ""]
+    md += ["## Metrics", "", _md_table(_headers(), _rows(cmp)), ""]
+    if cmp.claims:
+        held = sum(c.holds for c in cmp.claims)
+        md += [
+            "## The claim",
+            "",
+            "*Fuzzy has fewer command switches and lower RMS x-offset than crisp on every scenario, "
+            "without slower acquisition (more than one frame later) or any collision.* "
+            "(Where neither controller acquires, RMS x-offset is taken over all frames "
+            "with the ball in view.)",
+            "",
+            f"It holds on {held} of {len(cmp.claims)} (scenario, fuzzy controller) pairs.",
+            "",
+        ]
+        rows = [
+            [
+                c.scenario,
+                c.fuzzy,
+                *(
+                    "yes" if v else "NO"
+                    for v in (c.fewer_switches, c.lower_rms_x, c.not_slower, c.no_collision)
+                ),
+                "holds" if c.holds else "FAILS",
+                c.detail,
+            ]
+            for c in cmp.claims
+        ]
+        md += [
+            _md_table(
+                [
+                    "scenario",
+                    "fuzzy",
+                    "fewer switches",
+                    "lower RMS x",
+                    "not slower",
+                    "no collision",
+                    "verdict",
+                    "fuzzy vs crisp",
+                ],
+                rows,
+            ),
+            "",
+        ]
+    if cmp.analysis is not None:
+        md += [cmp.analysis.markdown(), ""]
+    for rp in cmp.replays:
+        md += [
+            f"## Open-loop replay of `{rp.log}`",
+            "",
+            f"{rp.n_frames} frames; {rp.crisp} and {rp.fuzzy} agree on {rp.agreement:.1%} of them "
+            "(fuzzy rates mapped to the nearest letter); "
+            f"mean |rate difference| {rp.mean_abs_rate_diff:.3f}.",
+            "",
+            "Agreement matrix (rows: crisp letter, columns: fuzzy nearest letter):",
+            "",
+            _md_table(
+                ["crisp \\ fuzzy", *rp.letters],
+                [[a, *(str(v) for v in rp.matrix[i])] for i, a in enumerate(rp.letters)],
+            ),
+            "",
+            "Where they differ: "
+            + (
+                "; ".join(
+                    f"crisp {w['crisp']}: {w['frames']} frames, fuzzy mostly {w['fuzzy_mostly']}, "
+                    f"mean |x| {w['mean_abs_x_offset_px']:.0f} px, mean box {w['mean_box_size_px']:.0f} px"
+                    for w in rp.where
+                )
+                or "nowhere"
+            ),
+            "",
+            "Smoothness on this log: "
+            + ", ".join(
+                f"{k}: {rp.switches_per_s[k]:.2f} switches/s, rate TV {rp.rate_tv_per_s[k]:.2f}/s"
+                for k in rp.switches_per_s
+            ),
+            "",
+        ]
+    if cmp.notes:
+        md += ["## Notes", "", *(f"- {n}" for n in cmp.notes), ""]
+    md += ["## Plots", ""]
+    md += [f"![{p.stem}]({p.name})" for p in plots]
+    md += ["", f"Per-run metrics: [metrics.csv]({csv_path.name})", ""]
+    md_path = out / "report.md"
+    md_path.write_text("\n".join(md), encoding="utf-8")
+    html_path = out / "report.html"
+    html_path.write_text(_markdown_to_html(md, title), encoding="utf-8")
+    return ReportFiles(markdown=md_path, html=html_path, csv=csv_path, plots=tuple(plots))
+
+
+def setup_markdown(config: Any, scenarios: Sequence[Any], controllers: Sequence[str]) -> str:
+    """The report's set-up paragraph: robot, camera, scenarios, controllers, metric definitions."""
+    d, c = config.drive, config.camera
+    lines = [
+        f"Closed-loop simulation at {1 / config.dt_s:.0f} Hz (python-control discrete-time interconnection).",
+        "",
+        f"- Robot: wheel radius {d.wheel_radius_m * 100:.1f} cm, wheel base {d.wheel_base_m * 100:.0f} cm, "
+        f"{d.steps_per_rev} steps/rev, max {d.max_step_rate_sps:.0f} steps/s ({d.max_speed_mps:.2f} m/s), "
+        f"acceleration limit {d.accel_sps2:.0f} steps/s^2, footprint radius {d.body_radius_m * 100:.0f} cm.",
+        f"- Camera: {c.width_px}x{c.height_px} pinhole, {c.hfov_deg:g} deg horizontal FOV "
+        f"(f = {c.focal_px:.1f} px), "
+        f"{c.height_m * 100:.0f} cm high, {c.forward_m * 100:.0f} cm ahead of the axle, "
+        f"tilted {c.tilt_deg:g} deg down; "
+        f"ball {c.ball_diameter_m * 100:.1f} cm; noise {c.noise_x_px:g} px (centre), "
+        f"{c.noise_box_px:g} px (box); "
+        f"dropouts {c.dropout_prob:.0%}; latency {c.latency_frames} frame(s).",
+        "- Controllers: " + ", ".join(controllers) + ".",
+        "- Scenarios: "
+        + "; ".join(
+            f"**{s.name}**" + (" (vision in the loop)" if s.vision else "") + f": {s.description.rstrip('.')}"
+            for s in scenarios
+        ),
+        f"- Metrics: acquisition = first frame with |x_offset| <= {_BANDS.centre_band_px:g} px and box "
+        f"{_BANDS.stop_min_px:g}..{_BANDS.stop_max_px:g} px "
+        "(noise-free image); "
+        f"RMS x-offset and RMS box error (vs {_BANDS.target_box_px:g} px) from acquisition on, and RMS "
+        "x-offset over all "
+        "frames with the ball in view (used by the claim where neither controller acquires); "
+        "a *switch* is a change of motion class "
+        f"(sign of turn rate, sign of drive rate, dead band {_BANDS.rate_deadband:g}) between frames, "
+        "the same definition for crisp and fuzzy; "
+        "a *reversal* is a flip of the turning direction (L to R, through F or not); "
+        "rate TV = total variation of both wheel rates per second; collision = ball centre closer than "
+        f"{(d.body_radius_m + c.ball_diameter_m / 2) * 100:.1f} cm to the axle centre; "
+        "lost = time without a detection.",
+    ]
+    return "\n".join(lines)
+
+
+def _inline(text: str) -> str:
+    import re
+
+    s = html.escape(text)
+    s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
+    s = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
+    s = re.sub(r"\*([^*]+)\*", r"<i>\1</i>", s)
+    s = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', s)
+    return s
+
+
+def _markdown_to_html(lines: Sequence[str], title: str) -> str:
+    """The small Markdown subset :func:`write_report` writes (headings, tables, lists, images) as HTML."""
+    body: list[str] = []
+    table: list[list[str]] = []
+    text = "\n".join(lines).split("\n")
+
+    def flush() -> None:
+        if table:
+            body.append(
+                "<table><thead><tr>"
+                + "".join(f"<th>{_inline(c)}</th>" for c in table[0])
+                + "</tr></thead><tbody>"
+                + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in table[1:])
+                + "</tbody></table>"
+            )
+            table.clear()
+
+    for line in text:
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip().strip("|").split(" | ")]
+            if not all(set(c) <= {"-"} for c in cells):
+                table.append(cells)
+            continue
+        flush()
+        if line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
+        elif line.startswith("!["):
+            alt, src = line[2:].split("](", 1)
+            body.append(
+                f'<p><img src="{html.escape(src.rstrip(")"))}" alt="{html.escape(alt)}" '
+                'style="max-width:100%"></p>'
+            )
+        elif line.startswith("- "):
+            body.append(f"<ul><li>{_inline(line[2:])}</li></ul>")
+        elif line.strip():
+            body.append(f"<p>{_inline(line)}</p>")
+    flush()
+    style = (
+        "body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse;font-size:13px}"
+        "td,th{border:1px solid #bbb;padding:2px 6px}th{background:#eee}"
+    )
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
+    )

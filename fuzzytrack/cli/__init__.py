@@ -1,0 +1,91 @@
+"""The ``fuzzytrack`` command line.
+
+Each subcommand lives in its own module under :mod:`fuzzytrack.cli` and exposes
+``register(subparsers)``; the module imports only :mod:`argparse` at the top and
+loads numpy, OpenCV, scikit-fuzzy and the rest inside its handler, so that
+``fuzzytrack --help`` and ``fuzzytrack decide`` start fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+__all__ = ["CliError", "main"]
+
+#: Subcommand modules of :mod:`fuzzytrack.cli`, in the order ``--help`` lists them.
+COMMAND_MODULES: tuple[str, ...] = (
+    "decide",
+    "rules",
+    "eval",
+    "track",
+    "virtual_robot",
+    "compare",
+    "demo",
+    "codegen",
+    "firmware",
+    "detect",
+    "vision_eval",
+    "vision_fit",
+    "notebooks",
+)
+
+
+class CliError(Exception):
+    """A user-facing error: printed as one line, exit code 1 (or ``code``)."""
+
+    def __init__(self, message: str, code: int = 1) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _version() -> str:
+    from fuzzytrack.runlog import fuzzytrack_version
+
+    return fuzzytrack_version()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every registered subcommand."""
+    parser = OneLineParser(
+        prog="fuzzytrack",
+        description="Fuzzy-logic control toolkit for the vision-guided ball-following robot.",
+    )
+    parser.add_argument("--version", action="version", version=f"fuzzytrack {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    sub.required = True
+    for name in COMMAND_MODULES:
+        module = importlib.import_module(f"fuzzytrack.cli.{name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except CliError as exc:
+        print(f"fuzzytrack {args.command}: error: {exc}", file=sys.stderr)
+        return exc.code
+    except KeyboardInterrupt:
+        print(f"fuzzytrack {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as exc:
+        if os.environ.get("FUZZYTRACK_DEBUG"):
+            raise
+        print(f"fuzzytrack {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    return code

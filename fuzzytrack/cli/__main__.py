@@ -1,0 +1,7 @@
+"""``python -m fuzzytrack.cli``: the ``fuzzytrack`` command line."""
+
+import sys
+
+from fuzzytrack.cli import main
+
+sys.exit(main())

@@ -1,0 +1,52 @@
+"""``fuzzytrack decide``: one decision for one measurement, as JSON."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+
+def register(sub: Any) -> None:
+    """Add the ``decide`` subcommand."""
+    p = sub.add_parser(
+        "decide",
+        help="decide one command for one ball measurement (JSON on stdout)",
+        description="Print the controller's decision for one measurement as one JSON object.",
+    )
+    p.add_argument("--controller", choices=("crisp", "fuzzy"), default="crisp")
+    p.add_argument(
+        "--x-offset",
+        type=float,
+        default=0.0,
+        metavar="PX",
+        help="x_offset_px: ball centre minus frame centre column (px, + is right)",
+    )
+    p.add_argument(
+        "--box-size",
+        type=float,
+        default=0.0,
+        metavar="PX",
+        help="box_size_px: width of the ball's bounding box (px)",
+    )
+    p.add_argument("--no-ball", action="store_true", help="no ball in view (search)")
+    p.add_argument("--rules", metavar="FILE", help="rule file for --controller fuzzy")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handle ``fuzzytrack decide``."""
+    from fuzzytrack.robot.controllers import make_controller
+
+    if args.rules is not None and args.controller != "fuzzy":
+        raise ValueError("--rules applies only to --controller fuzzy")
+    controller = make_controller(args.controller, rules=args.rules)
+    decision = controller.decide(args.x_offset, args.box_size, not args.no_ball)
+    out: dict[str, Any] = {
+        "controller": args.controller,
+        "command": decision.command,
+        "left_rate": decision.left_rate,
+        "right_rate": decision.right_rate,
+    }
+    print(json.dumps(out))
+    return 0

@@ -1,0 +1,150 @@
+"""``fuzzytrack demo``: every built-in scenario for crisp and fuzzy, the report, the metrics table."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+__all__ = ["DEFAULT_CONTROLLERS", "register", "run"]
+
+#: Controllers the demo runs when they are available (``fuzzy-fixed``: the codegen fixed-point model).
+DEFAULT_CONTROLLERS: tuple[str, ...] = ("crisp", "fuzzy", "fuzzy-fixed")
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg, unused-ignore]
+    """Add the ``demo`` subcommand."""
+    p = sub.add_parser(
+        "demo",
+        help="simulate every scenario for crisp and fuzzy and write the comparison report (no hardware)",
+        description=(
+            "The main job on built-in defaults: run every scenario of fuzzytrack/sim/data/scenarios.json "
+            "(plus --scenarios files) in closed-loop simulation for each controller, write run logs, "
+            "metrics.csv, report.md, report.html and plots to --out, print the metrics table, and "
+            "print the report's path last."
+        ),
+    )
+    p.add_argument(
+        "--out", metavar="DIR", default="fuzzytrack-demo", help="output folder (default: %(default)s)"
+    )
+    p.add_argument(
+        "--scenarios",
+        metavar="FILE",
+        action="append",
+        default=[],
+        help="extra scenario file (JSON); repeatable",
+    )
+    p.add_argument(
+        "--scenario", metavar="NAME", action="append", default=[], help="run only this scenario; repeatable"
+    )
+    p.add_argument(
+        "--controller",
+        metavar="NAME",
+        action="append",
+        default=[],
+        help="run this controller (crisp, fuzzy, fuzzy-fixed); repeatable; default: all available",
+    )
+    p.add_argument(
+        "--rules",
+        metavar="FILE",
+        help="rule file for fuzzy and fuzzy-fixed (default: the packaged rule base)",
+    )
+    p.add_argument("--no-vision", action="store_true", help="skip the vision-in-the-loop scenarios")
+    p.add_argument("--no-analysis", action="store_true", help="skip the describing-function analysis")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def _make(factory: Any, name: str, rules: str | None) -> Any:
+    """``fuzzytrack.robot.controllers.make_controller``, or the codegen model (``fuzzy-fixed``)."""
+    if name == "crisp" or rules is None:
+        try:
+            return factory(name)
+        except ValueError:
+            if name != "fuzzy-fixed":
+                raise
+    elif name == "fuzzy":
+        return factory(name, rules=rules)
+    if name != "fuzzy-fixed":
+        raise ValueError(f"unknown controller {name!r}; expected crisp, fuzzy or fuzzy-fixed")
+    from codegen.controller import FixedPointController
+
+    return FixedPointController.from_rules(rules)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handle ``fuzzytrack demo``."""
+    import sys
+    import time
+    from pathlib import Path
+
+    from fuzzytrack.analysis.compare import simulate_all, summarise_runs
+    from fuzzytrack.analysis.report import format_table, setup_markdown, write_report
+    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.sim.run import SimConfig
+    from fuzzytrack.sim.scenarios import load_scenarios
+
+    t0 = time.perf_counter()
+    scenarios = load_scenarios(args.scenarios)
+    if args.scenario:
+        unknown = [n for n in args.scenario if n not in scenarios]
+        if unknown:
+            raise ValueError(f"unknown scenario(s) {', '.join(unknown)}; known: {', '.join(scenarios)}")
+        scenarios = {n: scenarios[n] for n in args.scenario}
+    notes: list[str] = []
+    wanted = args.controller or list(DEFAULT_CONTROLLERS)
+    controllers = []
+    for name in wanted:
+        try:
+            controllers.append(_make(make_controller, name, args.rules))
+        except (ImportError, ValueError) as exc:
+            if args.controller:
+                raise ValueError(f"controller {name!r} is not available: {exc}") from None
+            notes.append(f"controller {name} not available here ({exc}); skipped")
+    chosen = [s for s in scenarios.values() if not (s.vision and args.no_vision)]
+    sensor_for = None
+    if any(s.vision for s in chosen):
+        try:
+            from fuzzytrack.sim.render import vision_sensor_for
+
+            sensor_for = vision_sensor_for
+        except ImportError as exc:
+            notes.append(f"vision-in-the-loop scenarios skipped: {exc}")
+            chosen = [s for s in chosen if not s.vision]
+    if not chosen or not controllers:
+        raise ValueError("nothing to run: no scenario or no controller left")
+    out = Path(args.out)
+    config = SimConfig()
+    runs = simulate_all(
+        chosen,
+        controllers,
+        config=config,
+        sensor_for=sensor_for,
+        progress=not args.quiet,
+        log_dir=out / "runs",
+    )
+    cmp = summarise_runs(runs)
+    cmp.notes.extend(notes)
+    if not args.no_analysis:
+        from fuzzytrack.analysis.describing import analyse_yaw_loop
+
+        cmp = type(cmp)(
+            runs=cmp.runs,
+            claims=cmp.claims,
+            replays=cmp.replays,
+            traces=cmp.traces,
+            notes=cmp.notes,
+            analysis=analyse_yaw_loop(controllers, config=config, runs=runs),
+        )
+    files = write_report(cmp, out, preamble=setup_markdown(config, chosen, [c.name for c in controllers]))
+    for note in notes:
+        print(f"fuzzytrack demo: note: {note}", file=sys.stderr)
+    print(format_table(cmp))
+    held = sum(c.holds for c in cmp.claims)
+    if cmp.claims:
+        print(
+            f"\nclaim (fuzzy fewer switches, lower RMS x, not slower, no collision): "
+            f"holds on {held} of {len(cmp.claims)}"
+        )
+    print(f"({len(runs)} runs in {time.perf_counter() - t0:.1f} s; run logs in {out / 'runs'})")
+    print(files.markdown)
+    return 0

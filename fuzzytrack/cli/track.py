@@ -1,0 +1,180 @@
+"""``fuzzytrack track``: the real-time loop camera/video -> detector -> controller -> PIC."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from fuzzytrack.cli._options import DETECTOR_CHOICES
+
+
+def register(sub: Any) -> None:
+    """Add the ``track`` subcommand."""
+    p = sub.add_parser(
+        "track",
+        help="run the tracking loop: frames -> detector -> controller -> serial -> PIC, logged",
+        description=(
+            "Run the real-time loop on a camera or a video and drive the robot over a serial port. "
+            "Crisp sends the paper's command bytes, fuzzy sends rate frames; --on-chip sends "
+            "measurement frames and lets the PIC decide. Ctrl-C or the end of the source stops "
+            "the motors, closes the log and prints a summary."
+        ),
+    )
+    p.add_argument("--source", required=True, metavar="0|FILE", help="camera index, video, image or folder")
+    p.add_argument(
+        "--port",
+        required=True,
+        metavar="PORT",
+        help="pyserial URL or device (/dev/ttyUSB0, a pty path, loop://); "
+        "'virtual' starts the host virtual robot in-process; 'none' runs without a robot",
+    )
+    p.add_argument("--controller", choices=("crisp", "fuzzy"), default="crisp")
+    p.add_argument("--rules", metavar="FILE", help="rule file for --controller fuzzy")
+    p.add_argument("--on-chip", action="store_true", help="send measurement frames; the PIC decides")
+    p.add_argument("--log", required=True, metavar="FILE", help="run log to write (JSON Lines)")
+    p.add_argument("--display", action="store_true", help="show the frames with the detection (needs a GUI)")
+    p.add_argument(
+        "--detector",
+        choices=DETECTOR_CHOICES,
+        default="paper",
+        help="ball detector (vision.make_detector; default: the paper's pipeline)",
+    )
+    p.add_argument(
+        "--ball-model", metavar="JSON", help="ball model from `fuzzytrack vision-fit` (default: shipped)"
+    )
+    p.add_argument(
+        "--frame-period-ms",
+        type=float,
+        default=1000 / 30,
+        metavar="MS",
+        help="camera frame period; bounds each wait for the robot's reply (default 33.3)",
+    )
+    p.add_argument(
+        "--ack-wait-ms",
+        type=float,
+        metavar="MS",
+        help="longest wait for each status reply within its frame (default: the frame period; "
+        "0: do not wait, match each reply on the next frame)",
+    )
+    p.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
+    p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="play a video at its own frame rate (default: as fast as possible)",
+    )
+    p.add_argument("--baud", type=int, default=9600, help="serial baud rate (default 9600)")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(func=run)
+
+
+def _make_detector(name: str, ball_model: str | None) -> Any:
+    from vision import make_detector
+
+    return make_detector(name, ball_model=ball_model)
+
+
+def _opencv_display() -> Any:
+    import cv2
+
+    from fuzzytrack.cli import CliError
+
+    try:
+        cv2.namedWindow("fuzzytrack", cv2.WINDOW_AUTOSIZE)
+    except cv2.error as exc:
+        raise CliError(
+            "--display needs OpenCV with GUI support (pip install opencv-python) and a display: "
+            + str(exc).strip().splitlines()[-1]
+        ) from None
+
+    def show(frame: Any, detection: Any, decision: Any) -> bool:
+        img = frame.image.copy()
+        if detection.bbox is not None:
+            b = detection.bbox
+            cv2.rectangle(img, (b.x, b.y), (b.x + b.w, b.y + b.h), (0, 0, 255), 2)
+        label = f"{decision.command or '-'} L{decision.left_rate:+.2f} R{decision.right_rate:+.2f}"
+        cv2.putText(img, label, (10, 25), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 255, 255), 2)
+        cv2.imshow("fuzzytrack", img)
+        return (cv2.waitKey(1) & 0xFF) not in (ord("q"), 27)
+
+    return show
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handle ``fuzzytrack track``."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from fuzzytrack.cli import CliError
+    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.robot.link import SerialLink
+    from fuzzytrack.robot.track import default_mode, run_track
+    from fuzzytrack.robot.virtual import HostFirmware, VirtualRobot
+    from vision.sources import open_source
+
+    if args.rules is not None and args.controller != "fuzzy":
+        raise CliError("--rules applies only to --controller fuzzy")
+    if args.frame_period_ms <= 0:
+        raise CliError(f"--frame-period-ms must be positive, got {args.frame_period_ms}")
+    if args.ack_wait_ms is not None and args.ack_wait_ms < 0:
+        raise CliError(f"--ack-wait-ms must be >= 0, got {args.ack_wait_ms}")
+    controller = make_controller(args.controller, rules=args.rules)
+    rule_file = args.rules if args.rules is not None else getattr(controller, "rule_file", None)
+    detector = _make_detector(args.detector, args.ball_model)
+    source = open_source(args.source)
+    display = _opencv_display() if args.display else None
+    mode = default_mode(args.controller, on_chip=args.on_chip)
+    Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+
+    robot: VirtualRobot | None = None
+    link: SerialLink | None = None
+    port = args.port
+    try:
+        if port == "virtual":
+            firmware = HostFirmware()
+            robot = VirtualRobot(firmware)
+            port = robot.start()
+            print(f"fuzzytrack track: virtual robot (host firmware) on {port}", file=sys.stderr)
+            if args.on_chip and args.controller == "fuzzy" and firmware.fis_kind != "tables":
+                print(
+                    f"fuzzytrack track: warning: {firmware.path} links the fis_eval test double "
+                    "(generate firmware/generated/fuzzy_tables.c and run make -C firmware host-lib)",
+                    file=sys.stderr,
+                )
+        if port != "none":
+            link = SerialLink(port, baudrate=args.baud, write_timeout_s=args.frame_period_ms / 1000)
+        summary = run_track(
+            source,
+            detector=detector,
+            controller=controller,
+            link=link,
+            log_path=args.log,
+            mode=mode,
+            source_name=source.name,
+            frame_period_s=args.frame_period_ms / 1000,
+            ack_wait_s=args.ack_wait_ms / 1000 if args.ack_wait_ms is not None else None,
+            rule_file=rule_file,
+            header_extra={"virtual_robot": robot is not None},
+            display=display,
+            max_frames=args.max_frames,
+            realtime=args.realtime,
+        )
+    finally:
+        if link is not None:
+            link.close()
+        if robot is not None:
+            robot.stop()
+        source.close()
+    if args.json:
+        print(json.dumps(summary.to_dict()))
+    else:
+        print(summary.format())
+    if summary.motors_stopped is False:
+        print(
+            "fuzzytrack track: warning: the robot did not confirm the stop command; "
+            "its link watchdog stops the motors 500 ms after the last valid message",
+            file=sys.stderr,
+        )
+    if summary.failed:
+        raise CliError(f"stopped early: {summary.stop_reason}")
+    return 0

@@ -1,1 +1,0 @@
-"""One module per ``fuzzytrack`` subcommand; each exposes ``register(subparsers)``."""

@@ -1,0 +1,146 @@
+"""The virtual robot: the host-built firmware through ctypes and a pty, gpsim, and the CLI."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from fuzzytrack.robot import protocol as P
+from fuzzytrack.robot.link import SerialLink
+from fuzzytrack.robot.virtual import GpsimFirmware, HostFirmware, VirtualRobot
+from tests.fuzzytrack.helpers import VECTORS, RxVector, load_vectors
+
+#: The installed console script, as users run it.
+FUZZYTRACK = str(Path(sys.executable).parent / "fuzzytrack")
+
+
+def _vectors() -> list[RxVector]:
+    if not VECTORS.is_file():
+        pytest.skip("firmware/protocol/vectors.txt is not written yet")
+    return load_vectors(VECTORS)[1]
+
+
+def test_host_firmware_answers_every_rx_vector(host_firmware: HostFirmware) -> None:
+    """The ctypes binding delivers the bytes and reads the replies the vectors expect."""
+    for v in _vectors():
+        host_firmware.reset()
+        host_firmware.rx(v.rx)
+        assert host_firmware.tx_read() == v.tx, f"vectors.txt:{v.line}: {v.rx.hex(' ')}"
+
+
+def test_every_rx_vector_through_the_pty(host_firmware: HostFirmware) -> None:
+    """Byte for byte through a real pty opened by pyserial, as the tracking loop sees it."""
+    import serial
+
+    with VirtualRobot(host_firmware) as robot:
+        port = serial.serial_for_url(robot.path, baudrate=9600, timeout=0.5)
+        try:
+            for v in _vectors():
+                with robot._lock:  # reset between vectors, as the vectors file requires
+                    host_firmware.reset()
+                port.reset_input_buffer()
+                port.write(v.rx)
+                got = port.read(len(v.tx)) if v.tx else b""
+                time.sleep(0.005)
+                got += port.read(port.in_waiting)
+                assert got == v.tx, f"vectors.txt:{v.line}"
+        finally:
+            port.close()
+
+
+def test_host_firmware_moves_the_motors_and_its_watchdog_stops_them(host_firmware: HostFirmware) -> None:
+    hz = host_firmware.tick_hz
+    host_firmware.rx(P.encode_legacy("F"))
+    host_firmware.tx_read()
+    host_firmware.advance_ticks(hz // 5)  # 200 ms forward, below the 500 ms watchdog
+    moving = host_firmware.motors()
+    assert moving.position_steps[0] > 0 and moving.position_steps[0] == moving.position_steps[1]
+    assert moving.rate_q[0] > 0
+    host_firmware.advance_ticks(hz)  # 1 s with no byte: PROTOCOL.md's watchdog stops both motors
+    assert host_firmware.motors().rate_q == (0, 0)
+    host_firmware.rx(P.encode_legacy("S"))
+    reply = P.StatusReply.decode(host_firmware.tx_read())
+    assert reply.watchdog_stopped and reply.left_rate_q == 0
+
+
+def test_link_over_host_virtual_robot(host_firmware: HostFirmware) -> None:
+    with VirtualRobot(host_firmware) as robot, SerialLink(robot.path, stderr=None) as link:
+        for i in range(100):
+            assert link.exchange(P.encode_rates(i, 0.5, -0.5), timeout_s=0.5) is not None
+        assert link.counters.acked == 100
+        time.sleep(0.3)  # wall-clock ticks: the steppers ramp up and step (watchdog at 500 ms)
+        assert robot.motors().position_steps[0] > 0 > robot.motors().position_steps[1]
+
+
+def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [FUZZYTRACK, "virtual-robot", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def _read_path(proc: subprocess.Popen[str], timeout_s: float = 60.0) -> str:
+    assert proc.stdout is not None
+    ready, _, _ = select.select([proc.stdout], [], [], timeout_s)
+    assert ready, "virtual-robot printed no path"
+    return proc.stdout.readline().strip()
+
+
+def test_cli_virtual_robot_prints_path_answers_and_stops(host_lib: Path, tmp_path: Path) -> None:
+    link_path = tmp_path / "robot"
+    proc = _cli("--link", str(link_path))
+    try:
+        path = _read_path(proc)
+        assert path == str(link_path) and Path(os.path.realpath(path)).name.isdigit()
+        with SerialLink(path, stderr=None) as link:
+            reply = link.exchange(P.encode_legacy("L"), timeout_s=2.0)
+            assert reply is not None and (reply.left_rate_q, reply.right_rate_q) == (-51, 51)
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "stopped" in err and not link_path.exists()
+
+
+def test_cli_gpsim_without_toolchain_says_how_to_install(tmp_path: Path) -> None:
+    # A PATH without gpsim and an empty toolchain prefix: the back end is unavailable.
+    env = {"PATH": str(Path(sys.executable).parent), "FUZZYTRACK_PIC_PREFIX": str(tmp_path)}
+    proc = _cli("--gpsim", env=env)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert "bash firmware/toolchain/install.sh" in err and len(err.strip().splitlines()) == 1
+    assert out == ""
+
+
+@pytest.mark.toolchain
+def test_gpsim_runs_the_real_hex_over_the_pty(pic_hex: Path) -> None:
+    """The SDCC-built PIC16F877A hex in gpsim answers the shared vectors' legacy and crisp cases."""
+    vectors = [v for v in _vectors() if v.tx and len(v.rx) in (1, P.MEASUREMENT_LEN, P.RATE_LEN)][:12]
+    fw = GpsimFirmware(hex_path=pic_hex)
+    try:
+        with VirtualRobot(fw) as robot, SerialLink(robot.path, stderr=None) as link:
+            for v in vectors:
+                reply = link.exchange(v.rx, timeout_s=1.0)
+                assert reply is not None, f"vectors.txt:{v.line}: no reply from gpsim"
+                expected = P.StatusReply.decode(v.tx[:9])
+                # Counters and watchdog flag carry over between vectors here (no reset):
+                # compare what the vector fixes about this one message.
+                assert (reply.seq, reply.command, reply.left_rate_q, reply.right_rate_q) == (
+                    expected.seq,
+                    expected.command,
+                    expected.left_rate_q,
+                    expected.right_rate_q,
+                ), f"vectors.txt:{v.line}"
+            assert link.counters.acked == len(vectors) and link.counters.corrupt == 0
+    finally:
+        fw.close()
