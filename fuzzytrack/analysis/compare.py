@@ -227,24 +227,30 @@ def trace_from_log(log: Any) -> tuple[Trace, RunMetrics | None]:
     return trace, metrics
 
 
+def _num(value: float, spec: str) -> str:
+    """``value`` formatted, or ``n/a`` when missing (never the text ``nan``)."""
+    return "n/a" if math.isnan(value) else format(value, spec)
+
+
 def check_claim(
     scenario: str, crisp: RunMetrics, fuzzy: RunMetrics, *, dt_s: float, fuzzy_name: str = "fuzzy"
 ) -> ClaimCheck:
-    """Test the claim on one scenario (NaN metrics count against the side that has them).
+    """Test the claim on one scenario; a missing (NaN) value never counts as a win.
 
-    "Lower RMS x" compares the RMS after acquisition; when neither controller acquires,
-    it compares ``rms_x_in_view_px`` instead.  "Not slower" allows one frame.
+    "Lower RMS x" compares the RMS after acquisition when both controllers acquire, else
+    ``rms_x_in_view_px`` (defined whenever the ball is seen): an RMS that is missing
+    because one side never acquired is not "lower" for the other.  A comparison with a
+    value still missing on either side does not hold.  "Not slower" allows one frame;
+    a time to acquire that never came is later than any that did.
     """
 
     def less(a: float, b: float) -> bool:
-        if math.isnan(a):
-            return False
-        return math.isnan(b) or a < b
+        return not math.isnan(a) and not math.isnan(b) and a < b
 
-    fewer = fuzzy.switches_per_s < crisp.switches_per_s
-    # RMS after acquisition when either side acquires; when neither does (a ball that
-    # never stops in the window), the RMS over all frames with the ball in view.
-    both_undefined = math.isnan(fuzzy.rms_x_offset_px) and math.isnan(crisp.rms_x_offset_px)
+    fewer = less(fuzzy.switches_per_s, crisp.switches_per_s)
+    # RMS after acquisition when both sides acquire; otherwise (a ball that never stops in
+    # the window, or one controller that never settles) the RMS over all frames in view.
+    both_undefined = math.isnan(fuzzy.rms_x_offset_px) or math.isnan(crisp.rms_x_offset_px)
     if both_undefined:
         lower = less(fuzzy.rms_x_in_view_px, crisp.rms_x_in_view_px)
     else:
@@ -255,11 +261,11 @@ def check_claim(
     )
     no_coll = not fuzzy.collision
     parts = []
-    parts.append(f"switches {fuzzy.switches_per_s:.2f} vs {crisp.switches_per_s:.2f}/s")
+    parts.append(f"switches {_num(fuzzy.switches_per_s, '.2f')} vs {_num(crisp.switches_per_s, '.2f')}/s")
     if both_undefined:
         parts.append(
-            f"RMS x in view {fuzzy.rms_x_in_view_px:.1f} vs {crisp.rms_x_in_view_px:.1f} px "
-            "(neither acquires)"
+            f"RMS x in view {_num(fuzzy.rms_x_in_view_px, '.1f')} vs "
+            f"{_num(crisp.rms_x_in_view_px, '.1f')} px (not both acquire)"
         )
     else:
         parts.append(f"RMS x {fuzzy.rms_x_offset_px:.1f} vs {crisp.rms_x_offset_px:.1f} px")

@@ -9,7 +9,6 @@ analysis when present; ``replay.png`` agreement matrices of replayed real logs.
 from __future__ import annotations
 
 import csv
-import html
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,23 +18,28 @@ from typing import Any
 import numpy as np
 
 from fuzzytrack.analysis.compare import Comparison, Trace
+from fuzzytrack.analysis.html import write_html
 from fuzzytrack.sim.metrics import METRIC_NAMES, MetricSettings
 
 __all__ = ["TABLE_COLUMNS", "ReportFiles", "format_table", "setup_markdown", "write_report"]
 
-#: (metric field, column heading, format) of the printed and written metrics table.
-TABLE_COLUMNS: tuple[tuple[str, str, str], ...] = (
-    ("time_to_acquire_s", "acquire s", "{:.2f}"),
-    ("rms_x_offset_px", "RMS x px", "{:.1f}"),
-    ("rms_box_error_px", "RMS box err px", "{:.1f}"),
-    ("rms_x_in_view_px", "RMS x in view", "{:.1f}"),
-    ("switches_per_s", "switches/s", "{:.2f}"),
-    ("turn_reversals_per_s", "reversals/s", "{:.2f}"),
-    ("rate_tv_per_s", "rate TV/s", "{:.2f}"),
-    ("min_distance_m", "min dist m", "{:.3f}"),
-    ("collision", "collision", "{}"),
-    ("lost_s", "lost s", "{:.2f}"),
+#: (metric field, column heading, format, name in words with unit) of the metrics table:
+#: the heading is the short one of the printed table, the words label the report and plots.
+TABLE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
+    ("time_to_acquire_s", "acquire s", "{:.2f}", "time to acquire (s)"),
+    ("rms_x_offset_px", "RMS x px", "{:.1f}", "RMS x-offset after acquisition (px)"),
+    ("rms_box_error_px", "RMS box err px", "{:.1f}", "RMS box-size error after acquisition (px)"),
+    ("rms_x_in_view_px", "RMS x in view", "{:.1f}", "RMS x-offset, ball in view (px)"),
+    ("switches_per_s", "switches/s", "{:.2f}", "command switches per second"),
+    ("turn_reversals_per_s", "reversals/s", "{:.2f}", "turn reversals per second"),
+    ("rate_tv_per_s", "rate TV/s", "{:.2f}", "rate total variation per second"),
+    ("min_distance_m", "min dist m", "{:.3f}", "minimum distance to the ball (m)"),
+    ("collision", "collision", "{}", "collision"),
+    ("lost_s", "lost s", "{:.2f}", "time without a detection (s)"),
 )
+
+#: How a missing (NaN) metric reads: a time to acquire that never came is "never".
+MISSING_TEXT: dict[str, str] = {"time_to_acquire_s": "never"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,11 +52,11 @@ class ReportFiles:
     plots: tuple[Path, ...]
 
 
-def _fmt(value: Any, spec: str) -> str:
+def _fmt(value: Any, spec: str, key: str = "") -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float) and math.isnan(value):
-        return "-"
+        return MISSING_TEXT.get(key, "n/a")
     return spec.format(value)
 
 
@@ -63,12 +67,12 @@ def _rows(cmp: Comparison) -> list[list[str]]:
         m = s.metrics.as_dict()
         claim = verdict.get((s.scenario, s.controller))
         mark = "" if claim is None else ("holds" if claim.holds else "FAILS")
-        rows.append([s.scenario, s.controller, *(_fmt(m[k], f) for k, _, f in TABLE_COLUMNS), mark])
+        rows.append([s.scenario, s.controller, *(_fmt(m[k], f, k) for k, _, f, _ in TABLE_COLUMNS), mark])
     return rows
 
 
-def _headers() -> list[str]:
-    return ["scenario", "controller", *(h for _, h, _ in TABLE_COLUMNS), "claim"]
+def _headers(*, words: bool = False) -> list[str]:
+    return ["scenario", "controller", *(w if words else h for _, h, _, w in TABLE_COLUMNS), "claim"]
 
 
 def format_table(cmp: Comparison) -> str:
@@ -105,9 +109,30 @@ _BANDS = MetricSettings()
 
 _COLOURS = {"crisp": "tab:red", "fuzzy": "tab:blue", "fuzzy-fixed": "tab:green"}
 
+#: Line style per controller: fuzzy-fixed follows fuzzy within a table step, so it is drawn
+#: dashed and thinner on top of fuzzy's wide solid line, and both stay visible.
+_LINE_STYLES: dict[str, dict[str, Any]] = {
+    "crisp": {"ls": "-", "lw": 1.0, "zorder": 2},
+    "fuzzy": {"ls": "-", "lw": 2.4, "alpha": 0.55, "zorder": 3},
+    "fuzzy-fixed": {"ls": (0, (4, 2)), "lw": 1.1, "zorder": 4},
+}
+
+#: Font sizes (points) of the report figures, saved at 80 dpi.
+_LABEL_PT = 10
+_TICK_PT = 9
+_LEGEND_PT = 9
+
+#: Axis label of a wheel rate: fuzzytrack's rates are fractions of the drive's maximum step rate.
+_RATE_UNIT = "fraction of max step rate"
+
 
 def _colour(name: str) -> str:
     return _COLOURS.get(name, "tab:purple")
+
+
+def _style(name: str) -> dict[str, Any]:
+    """Colour, dash pattern, width and stacking order of one controller's line."""
+    return {"color": _colour(name), **_LINE_STYLES.get(name, {"ls": "-.", "lw": 1.0, "zorder": 2})}
 
 
 def _layout(
@@ -144,14 +169,15 @@ def _plot_paths(groups: dict[str, list[Trace]], path: Path) -> Path:
                 ax.plot(tr.ball_x_m, tr.ball_y_m, color="0.5", lw=2, ls=":", label="ball")
                 ax.plot(tr.ball_x_m[0], tr.ball_y_m[0], "o", color="0.5")
                 ball_drawn = True
-            ax.plot(tr.x_m, tr.y_m, color=_colour(tr.controller), lw=1.2, label=tr.controller)
+            ax.plot(tr.x_m, tr.y_m, label=tr.controller, **_style(tr.controller))
             ax.plot(tr.x_m[-1], tr.y_m[-1], "s", color=_colour(tr.controller), ms=4)
-        ax.set_title(name, fontsize=9)
+        ax.set_title(name, fontsize=_LABEL_PT)
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
+        ax.set_xlabel("x (m)", fontsize=_LABEL_PT)
+        ax.set_ylabel("y (m)", fontsize=_LABEL_PT)
+        ax.tick_params(labelsize=_TICK_PT)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=_LEGEND_PT)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     fig.suptitle("Top view: robot paths (squares: end) and the ball (dotted)")
@@ -164,43 +190,44 @@ def _plot_signals(groups: dict[str, list[Trace]], path: Path, *, rates: bool) ->
     from matplotlib.figure import Figure
 
     n = len(groups)
-    fig = Figure(figsize=(12, 2.2 * n))
+    fig = Figure(figsize=(12, 2.6 * n))
     axes = fig.subplots(n, 2, squeeze=False)
     for row, (name, traces) in enumerate(groups.items()):
         a0, a1 = axes[row]
         for tr in traces:
-            c = _colour(tr.controller)
+            st = _style(tr.controller)
             if rates:
-                a0.plot(tr.t_s, tr.left_rate, color=c, lw=0.9, label=tr.controller)
-                a1.plot(tr.t_s, tr.right_rate, color=c, lw=0.9, label=tr.controller)
+                a0.plot(tr.t_s, tr.left_rate, label=tr.controller, **st)
+                a1.plot(tr.t_s, tr.right_rate, label=tr.controller, **st)
             else:
                 xo = np.where(tr.found, tr.x_offset_px, np.nan)
                 bs = np.where(tr.found, tr.box_size_px, np.nan)
-                a0.plot(tr.t_s, xo, color=c, lw=0.9, label=tr.controller)
-                a1.plot(tr.t_s, bs, color=c, lw=0.9, label=tr.controller)
+                a0.plot(tr.t_s, xo, label=tr.controller, **st)
+                a1.plot(tr.t_s, bs, label=tr.controller, **st)
         if rates:
-            a0.set_ylabel(f"{name}\nleft_rate", fontsize=8)
-            a1.set_ylabel("right_rate", fontsize=8)
+            a0.set_ylabel(f"{name}\nleft_rate\n({_RATE_UNIT})", fontsize=_LABEL_PT)
+            a1.set_ylabel(f"right_rate\n({_RATE_UNIT})", fontsize=_LABEL_PT)
             a0.set_ylim(-1.05, 1.05)
             a1.set_ylim(-1.05, 1.05)
         else:
             a0.axhspan(-_BANDS.centre_band_px, _BANDS.centre_band_px, color="0.9", zorder=0)
             a1.axhspan(_BANDS.stop_min_px, _BANDS.stop_max_px, color="0.9", zorder=0)
             a1.axhline(_BANDS.target_box_px, color="k", lw=0.6, ls="--")
-            a0.set_ylabel(f"{name}\nx_offset_px", fontsize=8)
-            a1.set_ylabel("box_size_px", fontsize=8)
+            a0.set_ylabel(f"{name}\nx_offset_px (px)", fontsize=_LABEL_PT)
+            a1.set_ylabel("box_size_px (px)", fontsize=_LABEL_PT)
         for a in (a0, a1):
             a.grid(alpha=0.3)
-            a.legend(fontsize=7, loc="upper right")
-    axes[-1][0].set_xlabel("t (s)")
-    axes[-1][1].set_xlabel("t (s)")
+            a.tick_params(labelsize=_TICK_PT)
+            a.legend(fontsize=_LEGEND_PT, loc="upper right")
+    axes[-1][0].set_xlabel("time (s)", fontsize=_LABEL_PT)
+    axes[-1][1].set_xlabel("time (s)", fontsize=_LABEL_PT)
     fig.suptitle(
         "Wheel rates over time"
         if rates
         else f"What the controller saw: x-offset (band ±{_BANDS.centre_band_px:g}) and box size "
         f"(stop {_BANDS.stop_min_px:g}..{_BANDS.stop_max_px:g})"
     )
-    _layout(fig, left=0.9, hspace=0.35, wspace=0.2)
+    _layout(fig, left=1.2, hspace=0.35, wspace=0.25)
     fig.savefig(path, dpi=80)
     return path
 
@@ -208,11 +235,11 @@ def _plot_signals(groups: dict[str, list[Trace]], path: Path, *, rates: bool) ->
 def _plot_metrics(cmp: Comparison, path: Path) -> Path:
     from matplotlib.figure import Figure
 
-    shown = [(k, h) for k, h, _ in TABLE_COLUMNS if k != "collision"]
+    shown = [(k, w) for k, _, _, w in TABLE_COLUMNS if k != "collision"]
     scenarios = list(dict.fromkeys(s.scenario for s in cmp.runs))
     controllers = list(dict.fromkeys(s.controller for s in cmp.runs))
     by = {(s.scenario, s.controller): s.metrics.as_dict() for s in cmp.runs}
-    fig = Figure(figsize=(max(8, 1.3 * len(scenarios)), 2.0 * len(shown)))
+    fig = Figure(figsize=(max(8, 1.3 * len(scenarios)), 2.2 * len(shown)))
     axes = fig.subplots(len(shown), 1, sharex=True)
     x = np.arange(len(scenarios))
     w = 0.8 / max(1, len(controllers))
@@ -220,12 +247,14 @@ def _plot_metrics(cmp: Comparison, path: Path) -> Path:
         for i, c in enumerate(controllers):
             vals = [float(by.get((s, c), {}).get(key, math.nan)) for s in scenarios]
             ax.bar(x + (i - (len(controllers) - 1) / 2) * w, vals, w, color=_colour(c), label=c)
-        ax.set_ylabel(head, fontsize=8)
+        # The metric's name in words as the panel's title: a y label that long would not fit.
+        ax.set_title(head, fontsize=_LABEL_PT, loc="left")
+        ax.tick_params(labelsize=_TICK_PT)
         ax.grid(axis="y", alpha=0.3)
-    np.atleast_1d(axes)[0].legend(fontsize=7, ncol=len(controllers))
-    np.atleast_1d(axes)[-1].set_xticks(x, scenarios, rotation=20, fontsize=8)
+    np.atleast_1d(axes)[0].legend(fontsize=_LEGEND_PT, ncol=len(controllers), loc="upper right")
+    np.atleast_1d(axes)[-1].set_xticks(x, scenarios, rotation=20, fontsize=_TICK_PT)
     fig.suptitle("Metrics side by side (missing bar: undefined, e.g. never acquired)")
-    _layout(fig, bottom=0.9, hspace=0.15)
+    _layout(fig, bottom=1.0, hspace=0.45)
     fig.savefig(path, dpi=80)
     return path
 
@@ -308,7 +337,7 @@ def write_report(
     md: list[str] = [f"# {title}", ""]
     if preamble:
         md += [preamble, ""]
-    md += ["## Metrics", "", _md_table(_headers(), _rows(cmp)), ""]
+    md += ["## Metrics", "", _md_table(_headers(words=True), _rows(cmp)), ""]
     if cmp.claims:
         held = sum(c.holds for c in cmp.claims)
         md += [
@@ -316,8 +345,8 @@ def write_report(
             "",
             "*Fuzzy has fewer command switches and lower RMS x-offset than crisp on every scenario, "
             "without slower acquisition (more than one frame later) or any collision.* "
-            "(Where neither controller acquires, RMS x-offset is taken over all frames "
-            "with the ball in view.)",
+            "(Unless both controllers acquire, RMS x-offset is taken over all frames "
+            "with the ball in view: a missing value never counts as a win.)",
             "",
             f"It holds on {held} of {len(cmp.claims)} (scenario, fuzzy controller) pairs.",
             "",
@@ -380,7 +409,8 @@ def write_report(
             "",
             "Smoothness on this log: "
             + ", ".join(
-                f"{k}: {rp.switches_per_s[k]:.2f} switches/s, rate TV {rp.rate_tv_per_s[k]:.2f}/s"
+                f"{k}: {rp.switches_per_s[k]:.2f} command switches per second, "
+                f"rate total variation {rp.rate_tv_per_s[k]:.2f} per second"
                 for k in rp.switches_per_s
             ),
             "",
@@ -392,8 +422,7 @@ def write_report(
     md += ["", f"Per-run metrics: [metrics.csv]({csv_path.name})", ""]
     md_path = out / "report.md"
     md_path.write_text("\n".join(md), encoding="utf-8")
-    html_path = out / "report.html"
-    html_path.write_text(_markdown_to_html(md, title), encoding="utf-8")
+    html_path = write_html("\n".join(md), out / "report.html", title=title)
     return ReportFiles(markdown=md_path, html=html_path, csv=csv_path, plots=tuple(plots))
 
 
@@ -424,72 +453,14 @@ def setup_markdown(config: Any, scenarios: Sequence[Any], controllers: Sequence[
         "(noise-free image); "
         f"RMS x-offset and RMS box error (vs {_BANDS.target_box_px:g} px) from acquisition on, and RMS "
         "x-offset over all "
-        "frames with the ball in view (used by the claim where neither controller acquires); "
+        "frames with the ball in view (used by the claim unless both controllers acquire); "
         "a *switch* is a change of motion class "
         f"(sign of turn rate, sign of drive rate, dead band {_BANDS.rate_deadband:g}) between frames, "
         "the same definition for crisp and fuzzy; "
         "a *reversal* is a flip of the turning direction (L to R, through F or not); "
-        "rate TV = total variation of both wheel rates per second; collision = ball centre closer than "
+        "rate total variation = summed |change| of both wheel rates per second; "
+        "collision = ball centre closer than "
         f"{(d.body_radius_m + c.ball_diameter_m / 2) * 100:.1f} cm to the axle centre; "
         "lost = time without a detection.",
     ]
     return "\n".join(lines)
-
-
-def _inline(text: str) -> str:
-    import re
-
-    s = html.escape(text)
-    s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
-    s = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", s)
-    s = re.sub(r"\*([^*]+)\*", r"<i>\1</i>", s)
-    s = re.sub(r"\[([^\]]+)\]\(([^)]+)\)", r'<a href="\2">\1</a>', s)
-    return s
-
-
-def _markdown_to_html(lines: Sequence[str], title: str) -> str:
-    """The small Markdown subset :func:`write_report` writes (headings, tables, lists, images) as HTML."""
-    body: list[str] = []
-    table: list[list[str]] = []
-    text = "\n".join(lines).split("\n")
-
-    def flush() -> None:
-        if table:
-            body.append(
-                "<table><thead><tr>"
-                + "".join(f"<th>{_inline(c)}</th>" for c in table[0])
-                + "</tr></thead><tbody>"
-                + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in table[1:])
-                + "</tbody></table>"
-            )
-            table.clear()
-
-    for line in text:
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip().strip("|").split(" | ")]
-            if not all(set(c) <= {"-"} for c in cells):
-                table.append(cells)
-            continue
-        flush()
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
-        elif line.startswith("!["):
-            alt, src = line[2:].split("](", 1)
-            body.append(
-                f'<p><img src="{html.escape(src.rstrip(")"))}" alt="{html.escape(alt)}" '
-                'style="max-width:100%"></p>'
-            )
-        elif line.startswith("- "):
-            body.append(f"<ul><li>{_inline(line[2:])}</li></ul>")
-        elif line.strip():
-            body.append(f"<p>{_inline(line)}</p>")
-    flush()
-    style = (
-        "body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse;font-size:13px}"
-        "td,th{border:1px solid #bbb;padding:2px 6px}th{background:#eee}"
-    )
-    return (
-        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-        f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
-    )

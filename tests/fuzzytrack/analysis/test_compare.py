@@ -21,6 +21,7 @@ from fuzzytrack.analysis.compare import (
     simulate_all,
     summarise_runs,
 )
+from fuzzytrack.analysis.html import embed_image
 from fuzzytrack.analysis.report import format_table, write_report
 from fuzzytrack.cli import main
 from fuzzytrack.robot.controllers import make_controller
@@ -65,7 +66,13 @@ def test_claim_parts() -> None:
     never = m(time_to_acquire_s=math.nan, rms_x_offset_px=math.nan)
     assert not check_claim("s", crisp, never, dt_s=1 / 30).not_slower
     assert not check_claim("s", crisp, never, dt_s=1 / 30).lower_rms_x
-    assert check_claim("s", never, m(), dt_s=1 / 30).lower_rms_x
+    # Crisp never acquires: its missing RMS is no win for fuzzy, the RMS over the frames in
+    # view decides (equal here, so not lower; lower in view, lower).
+    assert not check_claim("s", never, m(), dt_s=1 / 30).lower_rms_x
+    assert check_claim("s", never, m(rms_x_in_view_px=30.0), dt_s=1 / 30).lower_rms_x
+    # A missing switch rate is not fewer switches, and the detail never reads "nan".
+    nan_sw = check_claim("s", crisp, m(switches_per_s=math.nan), dt_s=1 / 30)
+    assert not nan_sw.fewer_switches and "nan" not in nan_sw.detail and "n/a" in nan_sw.detail
     # Neither acquires: RMS over the frames in view decides.
     assert check_claim(
         "s",
@@ -185,12 +192,15 @@ def test_report_files_and_contents(sim_runs, tmp_path: Path) -> None:  # type: i
     files = write_report(cmp, tmp_path / "rep", preamble="Set-up paragraph.")
     md = files.markdown.read_text()
     assert "Set-up paragraph." in md and "static_off_centre" in md and "hidden_2s" in md
-    assert "## The claim" in md and "switches/s" in md
+    assert "## The claim" in md and "command switches per second" in md
     html = files.html.read_text()
     assert html.startswith("<!DOCTYPE html>") and "<table>" in html and "static_off_centre" in html
     for p in files.plots:
         assert p.read_bytes()[:8] == PNG and p.stat().st_size > 5000
-        assert f"]({p.name})" in md and f'src="{p.name}"' in html
+        # The HTML stands alone: each plot is embedded as a data URI of its own bytes.
+        assert f"]({p.name})" in md and f'src="{p.name}"' not in html
+        assert f'src="{embed_image(p)}"' in html
+    assert "---|" not in html and "nan" not in md.replace("nanosecond", "")
     assert {p.name for p in files.plots} >= {"paths.png", "signals.png", "rates.png", "metrics.png"}
     with files.csv.open() as fh:
         rows = list(csv.DictReader(fh))

@@ -1,0 +1,111 @@
+"""Markdown to one self-contained HTML file: markdown-it-py, images embedded as data URIs.
+
+Every report of fuzzytrack (``demo``, ``compare``, experiments) writes Markdown beside
+its PNG plots and turns it into HTML here, so that the HTML file alone can be mailed or
+attached to a lab notebook: relative image links are read and inlined as
+``data:image/png;base64,...``. The parser is markdown-it-py's CommonMark with GFM tables.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import mimetypes
+from pathlib import Path
+
+__all__ = ["REPORT_STYLE", "embed_image", "markdown_to_html", "write_html"]
+
+#: The stylesheet every report page carries (inline: the file stands alone).
+REPORT_STYLE = (
+    "body{font-family:system-ui,sans-serif;max-width:1100px;margin:auto;padding:0 1em;line-height:1.4}"
+    "table{border-collapse:collapse;font-size:13px;margin:0.5em 0}"
+    "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
+    "td:first-child,th:first-child,td:nth-child(2),th:nth-child(2){text-align:left}"
+    "th{background:#eee}img{max-width:100%}code{background:#f4f4f4;padding:0 2px}"
+)
+
+
+def embed_image(path: str | Path) -> str:
+    """The file at ``path`` as a ``data:`` URI (media type from its suffix).
+
+    Raises
+    ------
+    OSError
+        When the file cannot be read (the message names it).
+    """
+    p = Path(path)
+    kind = mimetypes.guess_type(p.name)[0] or "application/octet-stream"
+    data = base64.b64encode(p.read_bytes()).decode("ascii")
+    return f"data:{kind};base64,{data}"
+
+
+def _is_relative(src: str) -> bool:
+    return bool(src) and ":" not in src.split("/", 1)[0] and not src.startswith(("/", "#"))
+
+
+def markdown_to_html(
+    markdown: str, *, title: str, base_dir: str | Path | None = None, embed_images: bool = True
+) -> str:
+    """Render Markdown as a complete HTML page.
+
+    Parameters
+    ----------
+    markdown : str
+        CommonMark with GFM pipe tables.
+    title : str
+        The page's ``<title>``.
+    base_dir : path, optional
+        Folder relative image links are resolved against (default: the current folder).
+    embed_images : bool
+        Inline every relative image as a data URI (default), so the page needs no other
+        file; a missing image raises instead of leaving a broken link.
+
+    Returns
+    -------
+    str
+        ``<!DOCTYPE html>`` page with an inline stylesheet.
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``embed_images`` is set and an image file is missing (named in the message).
+    """
+    from markdown_it import MarkdownIt
+
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    tokens = md.parse(markdown)
+    if embed_images:
+        base = Path(base_dir) if base_dir is not None else Path.cwd()
+        for tok in tokens:
+            for child in tok.children or ():
+                if child.type != "image":
+                    continue
+                src = str(child.attrGet("src") or "")
+                if _is_relative(src):
+                    target = base / src
+                    if not target.is_file():
+                        raise FileNotFoundError(f"{target}: image linked from the report is missing")
+                    child.attrSet("src", embed_image(target))
+    body = md.renderer.render(tokens, md.options, {})
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{html.escape(title)}</title><style>{REPORT_STYLE}</style></head><body>\n"
+        f"{body}</body></html>\n"
+    )
+
+
+def write_html(markdown: str, path: str | Path, *, title: str, embed_images: bool = True) -> Path:
+    """Write :func:`markdown_to_html` of ``markdown`` to ``path``; images resolve beside it.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    out = Path(path)
+    out.write_text(
+        markdown_to_html(markdown, title=title, base_dir=out.parent, embed_images=embed_images),
+        encoding="utf-8",
+    )
+    return out
