@@ -4,7 +4,7 @@ Run: ``.venv/bin/python benchmarks/fuzzy.py [--grid 100] [--repeat 5] [--rules F
 
 Both engines evaluate the same rule file (the packaged default rule base unless
 ``--rules``): fuzzytrack's ``FuzzySystem.evaluate`` and scikit-fuzzy's
-``ControlSystemSimulation`` built by ``FuzzySystem.to_skfuzzy()``, on an N x N grid of
+``ControlSystemSimulation`` built by ``fuzzy.skfuzzy_bridge.to_skfuzzy``, on an N x N grid of
 ``x_offset_px`` x ``box_size_px`` (scikit-fuzzy's array mode, one ``compute()``), and as
 single calls (``FuzzyController.decide`` against one ``compute()`` per point).  Each
 timing is the best of ``--repeat`` runs; the ratios are printed with the times, and the
@@ -28,7 +28,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from fuzzy import FuzzyController, default_rules_path, load  # noqa: E402
-from fuzzy.skfuzzy_bridge import compute, simulate  # noqa: E402
+from fuzzy.skfuzzy_bridge import compute, simulate, to_skfuzzy  # noqa: E402
 
 
 def best_of(fn: Callable[[], object], repeat: int, number: int = 1) -> float:
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     path = args.rules or default_rules_path()
     system = load(path)
-    cs = system.to_skfuzzy()
+    cs = to_skfuzzy(system)
     (xv, bv) = system.inputs
     x, b = np.meshgrid(np.linspace(*xv.range, args.grid), np.linspace(*bv.range, args.grid))
     n = x.size

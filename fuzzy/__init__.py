@@ -1,16 +1,17 @@
 """Rule bases, membership functions, inference, the crisp baseline and the controllers.
 
-``fuzzy`` imports nothing from ``vision``, ``codegen`` or ``robot``: controllers take
+``fuzzy`` imports nothing from ``vision``, ``codegen`` or ``fuzzytrack``: controllers take
 the plain signals ``x_offset_px``, ``box_size_px`` and ``found``.
 
 Rule files: ``load(path)`` (``.fis``/``.fcl``/``.fll`` by extension) gives a
 :class:`FuzzySystem`; ``system.evaluate(**inputs)`` (numpy arrays, broadcast) gives a
 dict of outputs, ``system.activations(**inputs)`` the rule strengths,
-``system.save(path)`` writes, ``convert(system, fmt)`` adopts another format's
-conventions, ``system.to_skfuzzy()`` builds the scikit-fuzzy equivalent.  The packaged
+``save(system, path)`` writes, ``convert(system, fmt)`` adopts another format's
+conventions, ``skfuzzy_bridge.to_skfuzzy(system)`` builds the scikit-fuzzy equivalent.  The packaged
 ball-following rule base is ``default_rules_path()``; :class:`FuzzyController` drives
 the robot with it.  Modules: ``terms`` (membership functions), ``norms``, ``defuzz``,
-``system`` (variables, rules, engine), ``io``/``io_fis``/``io_fcl``/``io_fll``,
+``model`` (variables, terms of variables, rules, rule blocks), ``system``
+(:class:`FuzzySystem`), ``engine`` (the compiled evaluation plan), ``io``/``io_fis``/``io_fcl``/``io_fll``,
 ``errors``, ``fuzzycontroller``, ``skfuzzy_bridge``, ``plotting`` (matplotlib Figures
 of rule bases and the crisp map; imported on its own, so ``import fuzzy`` stays light).
 """
@@ -22,16 +23,16 @@ from fuzzy.defuzz import Defuzzifier
 from fuzzy.errors import NoRuleFiredError, RuleFileError
 from fuzzy.fuzzycontroller import FuzzyController
 from fuzzy.io import Conversion, convert, default_rules_path, dumps, load, loads, save
-from fuzzy.system import (
+from fuzzy.model import (
     Conclusion,
     Connective,
-    FuzzySystem,
     InputVariable,
     OutputVariable,
     Proposition,
     Rule,
     RuleBlock,
 )
+from fuzzy.system import FuzzySystem
 from fuzzy.terms import Term
 
 __all__ = [

@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Literal
 
 from fuzzy.errors import RuleFileError
-from fuzzy.system import FuzzySystem, InputVariable, OutputVariable, RuleBlock
+from fuzzy.model import InputVariable, OutputVariable, RuleBlock
+from fuzzy.system import FuzzySystem
 
 __all__ = ["LineErrors", "build_system", "read_rule_text", "write_rule_text"]
 

@@ -35,7 +35,8 @@ from fuzzy.io_text import (
     parse_rule,
     term_params,
 )
-from fuzzy.system import FuzzySystem, InputVariable, OutputVariable, Rule, RuleBlock
+from fuzzy.model import InputVariable, OutputVariable, Rule, RuleBlock
+from fuzzy.system import FuzzySystem
 from fuzzy.terms import Term
 
 __all__ = ["FCL_DEFAULT_RESOLUTION", "dumps_fcl", "loads_fcl", "read_fcl", "write_fcl"]

@@ -25,17 +25,17 @@ from typing import Final
 from fuzzy.defuzz import INTEGRAL_METHODS, Defuzzifier
 from fuzzy.io_base import LineErrors, build_system, read_rule_text, write_rule_text
 from fuzzy.io_text import num
-from fuzzy.system import (
+from fuzzy.model import (
     Conclusion,
     Connective,
     Expression,
-    FuzzySystem,
     InputVariable,
     OutputVariable,
     Proposition,
     Rule,
     RuleBlock,
 )
+from fuzzy.system import FuzzySystem
 from fuzzy.terms import MF_KINDS, Term
 
 __all__ = ["MATLAB_RESOLUTION", "dumps_fis", "loads_fis", "read_fis", "write_fis"]

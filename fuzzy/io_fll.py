@@ -35,7 +35,8 @@ from fuzzy.io_text import (
     parse_rule,
     term_params,
 )
-from fuzzy.system import FuzzySystem, InputVariable, OutputVariable, Rule, RuleBlock
+from fuzzy.model import InputVariable, OutputVariable, Rule, RuleBlock
+from fuzzy.system import FuzzySystem
 from fuzzy.terms import Term
 
 __all__ = ["FLL_DEFAULT_RESOLUTION", "dumps_fll", "loads_fll", "read_fll", "write_fll"]

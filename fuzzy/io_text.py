@@ -16,7 +16,7 @@ from typing import Final
 
 from fuzzy.defuzz import FUZZYLITE_MACHEPS
 from fuzzy.errors import RuleFileError
-from fuzzy.system import HEDGES, Conclusion, Connective, Expression, Proposition, Rule, RuleBlock
+from fuzzy.model import HEDGES, Conclusion, Connective, Expression, Proposition, Rule, RuleBlock
 from fuzzy.terms import Term
 
 __all__ = [

@@ -28,7 +28,8 @@ from fuzzy.decision import COMMANDS
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from fuzzy.system import FuzzySystem, InputVariable, OutputVariable
+    from fuzzy.model import InputVariable, OutputVariable
+    from fuzzy.system import FuzzySystem
 
 __all__ = [
     "BALL_INPUTS",

@@ -28,7 +28,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from fuzzy.system import Connective, Expression, FuzzySystem, Proposition
+from fuzzy.model import Connective, Expression, Proposition
+from fuzzy.system import FuzzySystem
 
 __all__ = ["compute", "input_universe", "simulate", "to_skfuzzy"]
 

@@ -56,3 +56,73 @@ def test_layering(package: str) -> None:
                 if top in PACKAGES and top != package and top not in ALLOWED[package]:
                     bad.append(f"{path.relative_to(REPO)}:{node.lineno} imports {name}")
     assert not bad, "imports against the data flow:\n" + "\n".join(bad)
+
+
+def _module_imports(package: str) -> dict[str, set[str]]:
+    """Each module of ``package`` -> the modules of ``package`` it imports, wherever in it.
+
+    Late imports inside functions count (they are the same dependency, only deferred);
+    ``import a.b`` counts as an edge to ``a.b`` alone, not to the package ``a`` it passes through.
+    """
+    root = REPO / package
+    modules = {
+        ".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__"): p
+        for p in sorted(root.rglob("*.py"))
+    }
+    graph: dict[str, set[str]] = {}
+    for mod, path in modules.items():
+        edges: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+            targets: list[str] = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                # ``from pkg import mod`` imports the module pkg.mod; ``from pkg import name``, pkg.
+                subs = [f"{node.module}.{a.name}" for a in node.names]
+                targets = [s for s in subs if s in modules]
+                if len(targets) < len(subs):
+                    targets.append(node.module)
+            edges.update(t for t in targets if t in modules and t != mod)
+        graph[mod] = edges
+    return graph
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle of ``graph`` (a path that starts and ends at the same module), or None."""
+    state: dict[str, int] = {}  # 1 on the current path, 2 finished
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                return [*path[path.index(nxt) :], nxt]
+            if nxt not in state and (found := visit(nxt)) is not None:
+                return found
+        path.pop()
+        state[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state and (found := visit(start)) is not None:
+            return found
+    return None
+
+
+def test_cycle_check_sees_a_late_import() -> None:
+    # The check itself: a method's late import back into its caller is a cycle.
+    assert _cycle({"fuzzy.system": {"fuzzy.io"}, "fuzzy.io": {"fuzzy.system"}}) == [
+        "fuzzy.io",
+        "fuzzy.system",
+        "fuzzy.io",
+    ]
+    assert _cycle({"fuzzy.io": {"fuzzy.system"}, "fuzzy.system": set()}) is None
+
+
+@pytest.mark.parametrize("package", ["fuzzy", "codegen"])
+def test_no_import_cycles(package: str) -> None:
+    graph = _module_imports(package)
+    assert graph["fuzzy.io" if package == "fuzzy" else "codegen.emit_c"], "the graph sees imports"
+    cycle = _cycle(graph)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])

@@ -84,7 +84,7 @@ def test_default_rule_base_is_packaged_and_complete() -> None:
 @pytest.mark.parametrize("fmt", ["fis", "fcl", "fll"])
 def test_round_trip_default_rules(fmt: str, tmp_path: Path) -> None:
     system = convert(load(default_rules_path()), fmt).system
-    path = system.save(tmp_path / f"ball.{fmt}")
+    path = fuzzy.save(system, tmp_path / f"ball.{fmt}")
     back = load(path)
     assert back == system
     assert loads(dumps(back, fmt), fmt) == system

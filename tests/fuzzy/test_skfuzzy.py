@@ -1,7 +1,7 @@
 """The default rule base against scikit-fuzzy, the project's reference engine.
 
 scikit-fuzzy's ControlSystemSimulation is built from the same file by
-``FuzzySystem.to_skfuzzy()`` and evaluated in its array mode on a dense grid (every
+``fuzzy.skfuzzy_bridge.to_skfuzzy`` and evaluated in its array mode on a dense grid (every
 SKFUZZY_GRID_STEP_PX pixels in both inputs).  The engines sample the output the same
 way (MATLAB's 101 points) but integrate differently: fuzzytrack (like MATLAB) sums the
 samples, scikit-fuzzy integrates the piecewise-linear set exactly; the difference must
@@ -26,7 +26,7 @@ from fuzzy import (
     default_rules_path,
     load,
 )
-from fuzzy.skfuzzy_bridge import simulate
+from fuzzy.skfuzzy_bridge import simulate, to_skfuzzy
 from tests.tolerances import SKFUZZY_GRID_STEP_PX, SKFUZZY_REL_TOL
 
 
@@ -36,7 +36,7 @@ def test_default_rules_agree_with_skfuzzy_on_a_dense_grid() -> None:
     step = SKFUZZY_GRID_STEP_PX
     x, b = np.meshgrid(np.arange(-320, 320 + step, step), np.arange(0, 480 + step, step))
     ours = system.evaluate(x_offset_px=x, box_size_px=b)
-    ref = simulate(system.to_skfuzzy(), x_offset_px=x, box_size_px=b)
+    ref = simulate(to_skfuzzy(system), x_offset_px=x, box_size_px=b)
     for o in system.outputs:
         err = np.abs(ours[o.name] - ref[o.name]) / (o.range[1] - o.range[0])
         assert err.max() <= SKFUZZY_REL_TOL, (
@@ -47,7 +47,7 @@ def test_default_rules_agree_with_skfuzzy_on_a_dense_grid() -> None:
 
 def test_skfuzzy_single_points_and_limits() -> None:
     system = load(default_rules_path())
-    cs = system.to_skfuzzy()
+    cs = to_skfuzzy(system)
     ref = simulate(cs, x_offset_px=-100.0, box_size_px=90.0)
     ours = system.evaluate(x_offset_px=-100.0, box_size_px=90.0)
     for o in system.outputs:
@@ -56,7 +56,7 @@ def test_skfuzzy_single_points_and_limits() -> None:
     rule = Rule(Proposition("x_offset_px", "left"), (Conclusion("z", "c"),))
     sugeno = dataclasses.replace(system, outputs=(ts,), blocks=(RuleBlock((rule,)),))
     with pytest.raises(ValueError, match="Takagi-Sugeno"):
-        sugeno.to_skfuzzy()
+        to_skfuzzy(sugeno)
     hedged = dataclasses.replace(
         system,
         blocks=(
@@ -64,4 +64,4 @@ def test_skfuzzy_single_points_and_limits() -> None:
         ),
     )
     with pytest.raises(ValueError, match="hedge 'very'"):
-        hedged.to_skfuzzy()
+        to_skfuzzy(hedged)
