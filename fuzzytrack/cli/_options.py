@@ -1,12 +1,63 @@
 """Command-line option values shared by several ``fuzzytrack`` subcommands.
 
-Kept free of heavy imports: command modules import this at ``--help`` time.
+Kept free of heavy imports: command modules import this at ``--help`` time.  Also the
+help formatter every subcommand uses and the ``--out`` checks run before any work.
 """
 
 from __future__ import annotations
 
-__all__ = ["DETECTOR_CHOICES"]
+import argparse
+import os
+from pathlib import Path
+
+__all__ = ["DETECTOR_CHOICES", "HelpFormatter", "check_out_dir", "check_out_file"]
 
 #: ``--detector`` choices: :data:`vision.DETECTOR_NAMES`, written out because importing
 #: :mod:`vision` loads OpenCV, which ``fuzzytrack --help`` must not wait for.
 DETECTOR_CHOICES: tuple[str, ...] = ("paper", "fast", "hsv")
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """``--help`` with each option's default (argparse's defaults formatter) and the epilog's
+    line breaks kept (the examples); options without a meaningful default (None, False) show none."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        default = action.default
+        if default is None or default is False or (isinstance(default, list) and not default):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def check_out_file(path: str | Path) -> Path:
+    """Refuse an output file path before any work: not a folder, its folder writable.
+
+    The folder is created when missing.  Raises ValueError with one line naming the path.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ValueError(f"{p}: is a folder; expected a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    _check_writable_dir(parent, what=f"{p}: cannot write into {parent}")
+    return p
+
+
+def check_out_dir(path: str | Path) -> Path:
+    """Refuse an output folder before any work: not an existing file, writable (created if missing).
+
+    Raises ValueError with one line naming the path.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ValueError(f"{p}: is a file; expected a folder (--out)")
+    _check_writable_dir(p, what=f"{p}: cannot write into it")
+    return p
+
+
+def _check_writable_dir(folder: Path, *, what: str) -> None:
+    for up in (folder, *folder.parents):
+        if up.exists():
+            if not up.is_dir():
+                raise ValueError(f"{what}: {up} is a file")
+            if not os.access(up, os.W_OK | os.X_OK):
+                raise ValueError(f"{what}: permission denied")
+            return

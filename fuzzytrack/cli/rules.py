@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from fuzzytrack.cli._options import HelpFormatter, check_out_file
 
 __all__ = ["register", "run"]
 
@@ -30,11 +33,22 @@ def register(sub: Any) -> None:
     check.add_argument("file", metavar="FILE")
     check.set_defaults(func=run)
 
-    show = actions.add_parser("show", help="print a summary: variables, sets, operators, rules")
+    show = actions.add_parser(
+        "show",
+        help="print a summary: variables, sets, operators, rules",
+        formatter_class=HelpFormatter,
+        epilog="example: fuzzytrack rules show fuzzy/data/ball_follow.fis --json",
+    )
     show.add_argument("file", metavar="FILE")
+    show.add_argument("--json", action="store_true", help="one JSON object instead of text")
     show.set_defaults(func=run)
 
-    plot = actions.add_parser("plot", help="plot every variable's membership functions (PNG)")
+    plot = actions.add_parser(
+        "plot",
+        help="plot every variable's membership functions (PNG)",
+        formatter_class=HelpFormatter,
+        epilog="example: fuzzytrack rules plot fuzzy/data/ball_follow.fis --out mfs.png",
+    )
     plot.add_argument("file", metavar="FILE")
     plot.add_argument("--out", required=True, metavar="PNG", help="image to write, e.g. mfs.png")
     plot.set_defaults(func=run)
@@ -42,15 +56,28 @@ def register(sub: Any) -> None:
     surface = actions.add_parser(
         "surface",
         help="draw each output over the input plane (PNG), with the crisp regions for the ball inputs",
-        description="Draw each output over the plane of the first two inputs (others held at the middle "
-        "of their range). For the ball-following inputs x_offset_px and box_size_px the crisp "
-        "baseline's regions (P, F, L, R, S, B) are drawn over it for comparison.",
+        description="Draw each output over the plane of two inputs (--inputs; the first two by default), "
+        "the others held fixed (--fix, else the middle of their range), with a colour bar labelled "
+        "with the output's name and unit; --3d adds a 3-D surface beside each map. For the "
+        "ball-following inputs x_offset_px and box_size_px the crisp baseline's regions "
+        "(P, F, L, R, S, B) are drawn over the map for comparison.",
+        formatter_class=HelpFormatter,
+        epilog="example: fuzzytrack rules surface tipper.fis --inputs food,service --3d --out surface.png",
     )
     surface.add_argument("file", metavar="FILE")
     surface.add_argument("--out", required=True, metavar="PNG", help="image to write, e.g. surface.png")
+    surface.add_argument("--resolution", type=int, default=161, metavar="N", help="grid points per input")
     surface.add_argument(
-        "--resolution", type=int, default=161, metavar="N", help="grid points per input (default 161)"
+        "--inputs", default=None, metavar="A,B", help="the two inputs to draw (default: the first two)"
     )
+    surface.add_argument(
+        "--fix",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="value of an input not drawn (repeatable; default: the middle of its range)",
+    )
+    surface.add_argument("--3d", dest="three_d", action="store_true", help="also draw 3-D surfaces")
     surface.set_defaults(func=run)
 
     convert = actions.add_parser(
@@ -75,19 +102,30 @@ def run(args: argparse.Namespace) -> int:
     if args.action == "check":
         return _check(system, args.file)
     if args.action == "show":
-        print(_describe(system))
+        print(json.dumps(_describe_json(system)) if args.json else _describe(system))
         return 0
     from fuzzy.plotting import plot_memberships, plot_surface
 
+    out = check_out_file(args.out)
     if args.action == "plot":
         fig = plot_memberships(system)
     else:
         if args.resolution < 2:
             raise ValueError(f"--resolution must be at least 2, got {args.resolution}")
-        fig = plot_surface(system, n=args.resolution)
-    out = Path(args.out)
+        inputs = None if args.inputs is None else [s.strip() for s in args.inputs.split(",")]
+        fixed: dict[str, float] = {}
+        for pair in args.fix:
+            name, sep, text = pair.partition("=")
+            try:
+                if not sep:
+                    raise ValueError
+                fixed[name.strip()] = float(text)
+            except ValueError:
+                raise ValueError(f"--fix: expected NAME=VALUE with a number, got {pair!r}") from None
+        fig = plot_surface(system, n=args.resolution, inputs=inputs, fixed=fixed, three_d=args.three_d)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    # "tight" keeps the legends placed beside the panels inside the image.
+    fig.savefig(out, dpi=110, bbox_inches="tight")
     print(f"wrote {args.out}")
     return 0
 
@@ -142,6 +180,61 @@ def _describe(system: Any) -> str:
         )
         lines += [f"  {k:>3}. {format_rule(r)}" for k, r in enumerate(b.rules, start=1)]
     return "\n".join(lines)
+
+
+def _describe_json(system: Any) -> dict[str, Any]:
+    """``rules show --json``: the summary as plain data (numbers, lists, strings)."""
+    from fuzzy.io_text import format_rule
+
+    def num(v: float) -> float | None:
+        return None if v != v else float(v)
+
+    def variable(v: Any, kind: str) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "name": v.name,
+            "range": [float(v.range[0]), float(v.range[1])],
+            "terms": [
+                {
+                    "name": t.name,
+                    "kind": t.kind,
+                    "params": [float(p) for p in t.params],
+                    **({"formula": t.formula} if t.kind == "function" else {}),
+                    "height": float(t.height),
+                }
+                for t in v.terms
+            ],
+        }
+        if kind == "output":
+            df = v.defuzzifier
+            d.update(
+                defuzzifier=df.method,
+                resolution=df.resolution if df.is_integral else None,
+                sampling=df.sampling if df.is_integral else None,
+                aggregation=v.aggregation,
+                no_rule=v.no_rule,
+                default=num(v.default),
+                lock_range=v.lock_range,
+            )
+        return d
+
+    return {
+        "name": system.name,
+        "kind": system.kind,
+        "source": None if system.source is None else str(system.source),
+        "inputs": [variable(v, "input") for v in system.inputs],
+        "outputs": [variable(v, "output") for v in system.outputs],
+        "blocks": [
+            {
+                "name": b.name,
+                "conjunction": b.conjunction,
+                "disjunction": b.disjunction,
+                "implication": b.implication,
+                "activation_threshold": b.activation_threshold,
+                "rules": [format_rule(r) for r in b.rules],
+            }
+            for b in system.blocks
+        ],
+    }
 
 
 def _convert(args: argparse.Namespace) -> int:
