@@ -4,7 +4,7 @@ The paper's circle check (Abdullah et al., Section III) passes a cluster when it
 circularity clears one threshold.  On real photos no single measure separates balls
 from what else is ball-coloured: a ball half in shadow fills its circle badly, a lawn
 cut by the frame fills it well, a square label is as "circular" as a ball seen through
-fingers.  Every measure of :class:`vision.stages.CircleCandidate` carries some of the
+fingers.  Every measure of :class:`vision.circle.CircleCandidate` carries some of the
 evidence, so they are weighed together, as a logistic regression on the candidates
 of labelled photos (a candidate is a ball when its box overlaps a labelled box with
 IoU >= 0.5; every candidate in a ball-free crop is not):
@@ -93,7 +93,7 @@ def feature_vector(
     washed: bool,
     colour_spread: float,
 ) -> F64:
-    """The :data:`FEATURES` of one candidate (see :class:`vision.stages.CircleCandidate`).
+    """The :data:`FEATURES` of one candidate (see :class:`vision.circle.CircleCandidate`).
 
     ``cut_large = log(visible) * max(0, log(radius_px / 65))``: a circle cut by the frame
     edge loses evidence only when it is larger than any ball the robot follows -- the

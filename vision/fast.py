@@ -27,10 +27,11 @@ import numpy as np
 import numpy.typing as npt
 
 from vision._cv import cv2
+from vision.circle import CircleCandidate
 from vision.detection import Detection
 from vision.detector import check_frame
 from vision.paper import candidate_detection, run_stages
-from vision.stages import CircleCandidate, PaperParams
+from vision.params import PaperParams
 
 __all__ = ["FastDetector"]
 

@@ -1,8 +1,62 @@
-"""The paper's ball detector: colour emphasis, thresholds, hysteresis, mean filter, clusters, circle check.
+"""The stages of the paper's colour-and-shape ball pipeline, one function each.
 
-See :mod:`vision.stages` for each step and its reference in Abdullah et al.
-:class:`PaperDetector` runs them on the whole frame and keeps no state between
-frames; :meth:`PaperDetector.stages` returns every intermediate image.
+Abdullah et al. (Section III, Figures 10-16) build the detector from RoboRealm
+modules in this order:
+
+1. **RGB filter, green** (eq. 1): ``G' = (G - R) + (G - B)`` with ``R = B = 0``; we
+   normalise it by the pixel's intensity, ``E = G' / (R + G + B)``, so that the value
+   is a chromaticity (a property of the surface colour) and does not scale with the
+   lighting; negative values (not green) are 0.
+2. **Thresholding** of dark and of white or unsaturated pixels, "that do not contain
+   a sufficient green colour": a pixel whose green value (the channel the filter keeps)
+   is below ``min_value`` carries too little light for its colour to be trusted; one
+   whose red and blue come within ``min_saturation`` of its green,
+   ``(R + B) / 2 > (1 - min_saturation) G``, is white or grey.  Stages 1 and 2 become
+   one exact look-up-table test per hysteresis level (:func:`emphasis_masks`), so the
+   detector never divides; :func:`green_emphasis` and :func:`drop_dark_and_unsaturated`
+   give the stage images for display.
+3. **Hysteresis**: pixels with ``E >= emphasis_high`` seed the object, connected
+   pixels with ``E >= emphasis_low`` grow it (RoboRealm's hysteresis threshold).
+4. **Mean filter** of ``mean_kernel`` pixels on the mask, then back to binary at half
+   height: a majority vote that removes specks and closes gaps between neighbours.
+5. **Point clustering**: the 8-connected regions of the mask, each with its holes
+   (the ball's seam, printed letters) filled.
+6. **Circle check**: each cluster's circle is the best of its largest inscribed circle
+   and least-squares fits to its rim (the outline without its concave notches and
+   without the frame border, so that a seam, fingers or the frame edge do not pull the
+   fit).  The paper passes a circle on one circularity threshold with the radius in
+   10..210 px; here the radius must lie in ``min_radius_px..max_radius_px`` and at
+   least half the disk in the frame, and then every measure of the candidate -- fill
+   of the disk, a clear ring outside it, a round rim, the hue of its mean colour, its
+   size, how much a large circle is cut by the frame, the colour spread inside -- is
+   weighed by the ball model (:mod:`vision.evidence`, a logistic regression fitted on
+   labelled photos) into the log-odds that it is a ball.  Over-exposed pixels (a
+   highlight) count neither for nor against.  The candidate with the highest log-odds
+   is the ball when they reach :attr:`PaperParams.log_odds_threshold`
+   (:attr:`CircleCandidate.score`).
+7. **Centre of gravity** ``X = sum(x_n) / n``, ``Y = sum(y_n) / n`` (eq. 2) and the
+   bounding box of the ball-coloured pixels inside the chosen cluster's circle.
+
+Settings that differ from the paper, and why: the radius range starts at 7 px, not
+10 px (5 % of the shared photos' balls are smaller than 10 px and the robot's crisp
+rule still acts on boxes from 10 px); it ends at the paper's 210 px.  The single
+circularity threshold became the ball model: on the shared photos no one measure
+separates balls from what else is ball-coloured (a ball half in shadow fills its
+circle badly, a lawn cut by the frame fills it well), and hand-set gates for each
+case -- tried first: an occluded-ball rule, a hue window, a roundness floor, a tint
+test for washed-out balls -- scored 84.3 % held-out recall with 9.6 % false positives,
+the model 87.6 % with 6.3 % (``benchmarks/vision_cv.py``).  Two additions have no
+counterpart in the paper: a ball washed out to white by sunlight is looked for among
+the clusters of over-exposed pixels (:func:`washed_out_candidates`), and the chosen
+ball's box is grown over its shaded side (:func:`grown_box`).
+
+The stages live one concept per module -- parameters (:mod:`vision.params`), colour
+stages 1-4 (:mod:`vision.colour`), clusters and the circle check 5-6
+(:mod:`vision.circle`, on the geometry of :mod:`vision.circlefit`), centre of gravity
+and box 7 (:mod:`vision.box`) -- and take and return plain arrays, so that each stage
+can be shown on its own (:meth:`PaperDetector.stages`) and reused by the fast tracker
+on a region of interest.  :func:`run_stages` runs them in order; :class:`PaperDetector`
+runs them on the whole frame and keeps no state between frames.
 """
 
 from __future__ import annotations
@@ -14,23 +68,20 @@ import numpy as np
 import numpy.typing as npt
 
 from vision._cv import cv2
-from vision.detection import BBox, Detection
-from vision.detector import check_frame
-from vision.stages import (
-    CircleCandidate,
-    PaperParams,
-    circle_check,
+from vision.box import grown_box
+from vision.circle import CircleCandidate, circle_check, point_clusters, washed_out_candidates
+from vision.colour import (
     colour_planes,
     drop_dark_and_unsaturated,
     emphasis_masks,
     green_emphasis,
-    grown_box,
     hysteresis,
     mean_filter,
     overexposed,
-    point_clusters,
-    washed_out_candidates,
 )
+from vision.detection import BBox, Detection
+from vision.detector import check_frame
+from vision.params import PaperParams
 
 __all__ = ["PaperDetector", "PaperStages", "candidate_detection", "run_stages"]
 
@@ -60,7 +111,7 @@ class PaperStages:
         The best candidate that passed, whose centre of gravity and box make the detection (stage 7).
     washed : ndarray, shape (H, W), uint8, or None
         The mean-filtered clipped-green pixels whose clusters are checked for a ball
-        washed out by sunlight (:func:`vision.stages.washed_out_candidates`); their
+        washed out by sunlight (:func:`vision.circle.washed_out_candidates`); their
         candidates are among ``candidates``.
     """
 
@@ -117,9 +168,9 @@ def run_stages(
     keep_images : bool, keyword-only
         Also compute the whole-frame images of stages 1 and 2 for display: ``E``, the
         stage-2 mask and the over-exposed pixels (the detection folds stages 1 and 2
-        into look-up tables, see :func:`vision.stages.emphasis_masks`).
+        into look-up tables, see :func:`vision.colour.emphasis_masks`).
     quick : bool, keyword-only
-        The circle check's quick mode (see :func:`vision.stages.circle_check`).
+        The circle check's quick mode (see :func:`vision.circle.circle_check`).
 
     Returns
     -------
@@ -179,7 +230,7 @@ class PaperDetector:
     ----------
     params : PaperParams, keyword-only
         Thresholds and sizes; the defaults were chosen on the shared tennis photos
-        (see :mod:`vision.stages` and README, ``fuzzytrack vision-eval``).
+        (see the module notes and README, ``fuzzytrack vision-eval``).
     **overrides
         Individual :class:`PaperParams` fields, e.g. ``PaperDetector(min_log_odds=0.0)``.
     """

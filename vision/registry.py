@@ -1,15 +1,17 @@
-"""Detectors by name, for the command line and the evaluation."""
+"""Detectors by name, for the command line and the evaluation: the one list of their names.
+
+Importing this module loads no detector (nor OpenCV): the command line reads
+:data:`DETECTOR_NAMES` for its ``--detector`` choices at ``--help`` time.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from vision.baseline import HsvDetector
-from vision.detector import Detector
-from vision.evidence import BallModel
-from vision.fast import FastDetector
-from vision.paper import PaperDetector
-from vision.stages import PaperParams
+if TYPE_CHECKING:
+    from vision.detector import Detector
+    from vision.evidence import BallModel
 
 __all__ = ["DETECTOR_NAMES", "make_detector"]
 
@@ -35,6 +37,12 @@ def make_detector(name: str, *, ball_model: str | Path | BallModel | None = None
     vision.evidence.BallModelError
         For a model file that cannot be read, naming it.
     """
+    from vision.baseline import HsvDetector
+    from vision.evidence import BallModel
+    from vision.fast import FastDetector
+    from vision.paper import PaperDetector
+    from vision.params import PaperParams
+
     model = BallModel.load(ball_model) if isinstance(ball_model, (str, Path)) else ball_model
     params = PaperParams(model=model)
     if name == "paper":

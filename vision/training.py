@@ -31,6 +31,8 @@ import numpy as np
 import numpy.typing as npt
 from tqdm import tqdm
 
+from vision.box import grown_box
+from vision.circle import CircleCandidate
 from vision.evaluate import (
     LabelSet,
     box_iou,
@@ -41,7 +43,7 @@ from vision.evaluate import (
 )
 from vision.evidence import FEATURES, BallModel, fit_logistic
 from vision.paper import run_stages
-from vision.stages import CircleCandidate, PaperParams, grown_box
+from vision.params import PaperParams
 
 __all__ = [
     "CandidateTable",

@@ -1,7 +1,8 @@
 """Command-line option values shared by several ``fuzzytrack`` subcommands.
 
-Kept free of heavy imports: command modules import this at ``--help`` time.  Also the
-help formatter every subcommand uses and the ``--out`` checks run before any work.
+Kept free of heavy imports: command modules import this at ``--help`` time
+(:mod:`vision.registry` loads no detector and no OpenCV).  Also the help formatter every
+subcommand uses and the ``--out`` checks run before any work.
 """
 
 from __future__ import annotations
@@ -10,11 +11,9 @@ import argparse
 import os
 from pathlib import Path
 
-__all__ = ["DETECTOR_CHOICES", "HelpFormatter", "check_out_dir", "check_out_file"]
+from vision.registry import DETECTOR_NAMES as DETECTOR_CHOICES
 
-#: ``--detector`` choices: :data:`vision.DETECTOR_NAMES`, written out because importing
-#: :mod:`vision` loads OpenCV, which ``fuzzytrack --help`` must not wait for.
-DETECTOR_CHOICES: tuple[str, ...] = ("paper", "fast", "hsv")
+__all__ = ["DETECTOR_CHOICES", "HelpFormatter", "check_out_dir", "check_out_file"]
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):

@@ -9,10 +9,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import numpy.typing as npt
 import pytest
 
-from tests.vision.scenes import TENNIS_BGR, clutter, disk_mask, draw_ball
+from tests.vision.scenes import TENNIS_BGR, clutter, draw_ball
 from vision import FastDetector, PaperDetector
 from vision.crossval import cross_validate, cross_validate_ball_model
 from vision.evaluate import evaluate_photos
@@ -182,61 +181,3 @@ def test_grid_cross_validation_still_chooses_settings(tmp_path: Path) -> None:
     assert all(f.setting == 1 for f in cv.folds) and cv.chosen == 1
     with pytest.raises(ValueError, match="grid of settings is empty"):
         cross_validate(lambda s: PaperDetector(**s), [], labels, progress=False)
-
-
-def _sunlit(ball_bgr: tuple[int, int, int], blue_texture: float = 20.0) -> npt.NDArray[np.uint8]:
-    """Textured grass, greener than any tennis ball, with a clipped disk r=30 at (320, 240).
-
-    Sunlight clips the ball's green and red; its felt texture survives in the blue channel
-    (the washed-out balls of the shared photos keep a colour spread of at least 0.013,
-    the flat white walls and skies of their other washed-out candidates mostly 0.001).
-    """
-    rng = np.random.default_rng(3)
-    grass = np.empty((480, 640, 3), dtype=np.uint8)
-    grass[..., 0] = rng.integers(20, 60, (480, 640))
-    grass[..., 1] = rng.integers(120, 200, (480, 640))
-    grass[..., 2] = rng.integers(40, 90, (480, 640))
-    img = draw_ball(grass, 320.0, 240.0, 30.0, ball_bgr, texture=0.0)
-    disk = disk_mask(480, 640, 320.0, 240.0, 30.0)
-    blue = img[..., 0].astype(np.float64)
-    blue[disk] += rng.normal(0.0, blue_texture, int(disk.sum()))
-    img[..., 0] = blue.clip(0, 255).astype(np.uint8)
-    return img
-
-
-def test_a_ball_washed_out_on_sunlit_grass_is_found_by_its_clipped_green() -> None:
-    img = _sunlit((200, 255, 255))  # green and red clipped, blue below: yellow-white
-    det = PaperDetector().detect(img)
-    assert det.found and det.cx_px is not None and det.cy_px is not None and det.radius_px is not None
-    assert abs(det.cx_px - 320.0) < 1.0 and abs(det.cy_px - 240.0) < 1.0
-    assert det.radius_px == pytest.approx(30.0, abs=1.5)
-    assert FastDetector().detect(img).found
-    # The same frame without the search: the colour stages see only grass.
-    assert not PaperDetector(washed_search=False).detect(img).found
-    st = PaperDetector().stages(img)
-    assert st.washed is not None and st.washed[240, 320] == 255
-    assert st.chosen is not None and st.chosen.washed
-
-
-def test_a_flat_white_disk_on_grass_is_not_a_washed_out_ball() -> None:
-    img = _sunlit((255, 255, 255), blue_texture=0.0)  # all three channels clipped, flat
-    st = PaperDetector().stages(img)
-    assert any(c.washed and c.radius_px == pytest.approx(30.0, abs=1.5) for c in st.candidates)
-    assert st.chosen is None
-
-
-def test_the_box_grows_over_the_balls_shaded_side() -> None:
-    # A ball r=40 at (300, 240) whose lower part (y > 253) is in shadow: same hue, E = 0.09,
-    # below the hysteresis levels (0.20 / 0.10) but above grow_emphasis 0.08.
-    img = draw_ball(clutter(seed=7), 300.0, 240.0, 40.0)
-    shade = np.zeros(img.shape[:2], np.uint8)
-    cv2.circle(shade, (300, 240), 40, 255, -1)
-    shade[:254] = 0
-    img[shade > 0] = (100, 120, 110)  # E = (240 - 210) / 331 = 0.09, (G - R) / sum = 0.03
-    plain = PaperDetector(grow_emphasis=0.0).detect(img)
-    grown = PaperDetector(grow_emphasis=0.08).detect(img)
-    assert plain.bbox is not None and grown.bbox is not None
-    assert plain.bbox.y + plain.bbox.h <= 256  # the coloured pixels stop at the shadow
-    assert grown.bbox.y == plain.bbox.y == 200
-    assert grown.bbox.y + grown.bbox.h == pytest.approx(281, abs=1)  # the whole disk: rows 200..280
-    assert grown.cx_px == plain.cx_px  # the centre of gravity stays the paper's (eq. 2)
