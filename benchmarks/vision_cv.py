@@ -30,8 +30,9 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
 from vision import FastDetector, PaperDetector  # noqa: E402
 from vision.crossval import cross_validate_ball_model  # noqa: E402
-from vision.evaluate import evaluate_photos, load_labels  # noqa: E402
+from vision.evaluate import evaluate_photos  # noqa: E402
 from vision.evidence import FEATURES  # noqa: E402
+from vision.labels import load_labels  # noqa: E402
 from vision.training import collect_candidates  # noqa: E402
 
 DEFAULT_LABELS = Path(__file__).resolve().parents[1].parent / "shared" / "data/tennis-photos/labels.csv"

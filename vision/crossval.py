@@ -23,7 +23,8 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from vision.detector import Detector
-from vision.evaluate import LabelSet, PhotoEvaluation, evaluate_photos, load_labels
+from vision.evaluate import PhotoEvaluation, evaluate_photos
+from vision.labels import LabelSet, load_labels
 from vision.training import CandidateTable, fit_ball_model, photo_outcomes
 
 __all__ = [

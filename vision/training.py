@@ -33,7 +33,8 @@ from tqdm import tqdm
 
 from vision.box import grown_box
 from vision.circle import CircleCandidate
-from vision.evaluate import (
+from vision.evidence import FEATURES, BallModel, fit_logistic
+from vision.labels import (
     LabelSet,
     box_iou,
     load_labels,
@@ -41,7 +42,6 @@ from vision.evaluate import (
     read_image,
     unlabelled_ball_images,
 )
-from vision.evidence import FEATURES, BallModel, fit_logistic
 from vision.paper import run_stages
 from vision.params import PaperParams
 
@@ -131,7 +131,7 @@ def collect_candidates(
     params : PaperParams, keyword-only
         Pipeline settings (their ``model`` is replaced by :func:`neutral_model`).
     margin_px, min_side_px : int, keyword-only
-        Crop settings, as in :func:`vision.evaluate.negative_crop`.
+        Crop settings, as in :func:`vision.labels.negative_crop`.
     progress : bool, keyword-only
         Show a progress bar on stderr.
 

@@ -48,8 +48,9 @@ def run(args: argparse.Namespace) -> int:
 
     from fuzzytrack.cli import CliError
     from vision import make_detector, open_source
-    from vision.evaluate import evaluate_photos, evaluate_video, load_ball_free, load_labels
+    from vision.evaluate import evaluate_photos, evaluate_video
     from vision.evidence import BallModel
+    from vision.labels import load_ball_free, load_labels
 
     names = args.detector or ["paper"]
     data = Path(args.data)

@@ -11,14 +11,7 @@ import pytest
 
 from tests.vision.scenes import TENNIS_BGR, clutter, draw_ball
 from vision import Frame, PaperDetector
-from vision.evaluate import (
-    ball_free_crop,
-    box_iou,
-    evaluate_photos,
-    evaluate_video,
-    load_ball_free,
-    load_labels,
-)
+from vision.evaluate import evaluate_photos, evaluate_video
 
 HEADER = "filename,width,height,xmin,ymin,xmax,ymax\n"
 
@@ -73,34 +66,6 @@ def test_scores_on_the_tiny_set(tmp_path: Path) -> None:
     assert "recall at IoU >= 0.5" in res.table()
 
 
-def test_damaged_rows_are_left_out_or_strict(tmp_path: Path) -> None:
-    path = _tiny_set(tmp_path)
-    with path.open("a") as f:
-        f.write("a.png,640,480,300,10,200,50\n")  # xmin > xmax: damaged, a.png left out
-    ls = load_labels(path)
-    assert [i.filename for i in ls.images] == ["b.png", "c.png", "d.png"]
-    assert ls.damaged == ["labels.csv line 6: a.png: xmin 300.0 is not less than xmax 200.0"]
-    with pytest.raises(ValueError, match=r"line 6: a\.png: xmin 300\.0"):
-        load_labels(path, strict=True)
-
-
-@pytest.mark.parametrize(
-    ("text", "message"),
-    [
-        ("filename,width,xmin\n", "missing column.s. height, ymin, xmax, ymax"),
-        (HEADER + "a.png,640,480,1,2,x3,4\n", "line 2: xmax must be a number, got 'x3'"),
-        (HEADER + "a.png,0,480,1,2,3,4\n", "line 2: width and height must be positive"),
-        (HEADER, "no label rows"),
-        (HEADER + ",640,480,1,2,3,4\n", "line 2: filename is empty"),
-    ],
-)
-def test_malformed_labels_name_line_and_field(tmp_path: Path, text: str, message: str) -> None:
-    path = tmp_path / "labels.csv"
-    path.write_text(text)
-    with pytest.raises(ValueError, match=message):
-        load_labels(path)
-
-
 def test_missing_image_and_wrong_size(tmp_path: Path) -> None:
     path = tmp_path / "labels.csv"
     path.write_text(HEADER + "gone.png,640,480,1,2,30,40\n")
@@ -109,14 +74,6 @@ def test_missing_image_and_wrong_size(tmp_path: Path) -> None:
     cv2.imwrite(str(tmp_path / "gone.png"), clutter(100, 100))
     with pytest.raises(ValueError, match=r"gone\.png is 100x100, the labels say 640x480"):
         evaluate_photos(PaperDetector(), path, progress=False)
-
-
-def test_ball_free_crop_and_iou() -> None:
-    assert ball_free_crop(640, 480, [(100, 100, 200, 200)]) == (204, 0, 640, 480)  # right strip
-    assert ball_free_crop(640, 480, [(500, 100, 600, 200)]) == (0, 0, 496, 480)  # left strip
-    assert ball_free_crop(100, 100, [(10, 10, 90, 90)]) is None  # no strip of 64 px
-    assert box_iou((0, 0, 10, 10), (5, 0, 15, 10)) == pytest.approx(50 / 150)
-    assert box_iou((0, 0, 10, 10), (20, 20, 30, 30)) == 0.0
 
 
 def test_video_evaluation_on_constructed_frames(tmp_path: Path) -> None:
@@ -134,18 +91,6 @@ def test_video_evaluation_on_constructed_frames(tmp_path: Path) -> None:
     assert "ball-free frames 8..11: 0 detection(s)" in res.table()
     with pytest.raises(ValueError, match="starts after the video's last frame 19"):
         evaluate_video(PaperDetector(), frames, [(30, 40)], progress=False)
-
-
-def test_ball_free_files(tmp_path: Path) -> None:
-    spans = load_ball_free()
-    assert spans[0] == (0, 26) and all(a <= b for a, b in spans)
-    bad = tmp_path / "free.json"
-    bad.write_text('{"ball_free": [[5, 2]]}')
-    with pytest.raises(ValueError, match=r"\[5, 2\] must have 0 <= first <= last"):
-        load_ball_free(bad)
-    bad.write_text('{"stretches": []}')
-    with pytest.raises(ValueError, match="need"):
-        load_ball_free(bad)
 
 
 def test_detector_is_reset_between_photos(tmp_path: Path) -> None:

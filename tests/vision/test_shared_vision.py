@@ -19,8 +19,9 @@ from tests.tolerances import (
 )
 from vision import FastDetector, PaperDetector, open_source
 from vision.crossval import cross_validate_ball_model
-from vision.evaluate import evaluate_photos, evaluate_video, load_ball_free, load_labels
+from vision.evaluate import evaluate_photos, evaluate_video
 from vision.evidence import default_ball_model
+from vision.labels import load_ball_free, load_labels
 from vision.training import collect_candidates, fit_ball_model
 
 pytestmark = [pytest.mark.shared, pytest.mark.slow]
