@@ -21,8 +21,7 @@ from codegen.grid import parse_grid
 from codegen.source import default_rules_file
 from codegen.tables import RuleSource, TableSet, build_tables
 from fuzzy.controller import broadcast_inputs
-from fuzzy.crisp import CommandRates
-from fuzzy.decision import Decision, DecisionArray
+from fuzzy.decision import CommandRates, Decision, DecisionArray
 
 __all__ = ["DEFAULT_GRID", "FixedPointController", "tables_for"]
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +37,7 @@ from codegen.grid import BLOCK_CODES, BLOCK_SHIFTS, FRAC_BITS, Axis
 from codegen.model import NODE_BIAS
 from codegen.report import ErrorReport
 from codegen.tables import TableSet
+from fuzzy.version import fuzzytrack_version
 
 __all__ = ["CSources", "emit_c", "generator_version", "mirror_sources", "write_c"]
 
@@ -45,11 +45,8 @@ _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
 def generator_version() -> str:
-    """``fuzzytrack <version>`` of the installed distribution."""
-    try:
-        return f"fuzzytrack {version('fuzzytrack')}"
-    except PackageNotFoundError:  # a source tree that was never installed
-        return "fuzzytrack 0+unknown"
+    """``fuzzytrack <version>`` of the installed distribution (:func:`fuzzy.version.fuzzytrack_version`)."""
+    return f"fuzzytrack {fuzzytrack_version()}"
 
 
 @dataclass(frozen=True, slots=True)

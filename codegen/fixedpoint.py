@@ -12,7 +12,9 @@ Outputs
     ``mid = (lo + hi) / 2`` and ``half = (hi - lo) / 2``; ``-127..127`` stands for
     ``lo..hi`` (``mid + half * q / 127``).  -128 is never produced.
 
-Defaults for the ball controller (``firmware/PROTOCOL.md``, "Numbers on the wire"):
+This module is the one home of the wire's numbers: :mod:`fuzzytrack.robot.protocol`
+quantises with :func:`ball_quantisation`.  Defaults for the ball controller
+(``firmware/PROTOCOL.md``, "Numbers on the wire"):
 ``x_offset_px`` -> ``int8``, 2.5 px per code (the paper's 70 px band is 28 codes);
 ``box_size_px`` -> ``uint8``, 1 px per code, clipped at 255 px; ``left_rate`` and
 ``right_rate`` -> ``int8`` Q7, ``rate * 127``.
@@ -30,7 +32,9 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
+    "BALL_INPUTS",
     "OUTPUT_FULL_SCALE",
+    "X_OFFSET_PX_PER_CODE",
     "InputQuant",
     "OutputQuant",
     "Quantisation",
@@ -45,6 +49,9 @@ OUTPUT_FULL_SCALE = 127
 
 #: The ball controller's signal names (see README "Conventions").
 BALL_INPUTS = ("x_offset_px", "box_size_px")
+
+#: ``x_offset_q = round(x_offset_px / 2.5)``: the paper's 70 px band is 28 codes.
+X_OFFSET_PX_PER_CODE = 2.5
 
 
 def round_half_away(x: npt.ArrayLike) -> npt.NDArray[np.int64]:
@@ -236,7 +243,7 @@ def ball_quantisation(outputs: Sequence[str] = ("left_rate", "right_rate")) -> Q
     """The protocol's quantisation of the ball controller (``firmware/PROTOCOL.md``)."""
     return Quantisation(
         inputs=(
-            InputQuant("x_offset_px", signed=True, scale=2.5),
+            InputQuant("x_offset_px", signed=True, scale=X_OFFSET_PX_PER_CODE),
             InputQuant("box_size_px", signed=False, scale=1.0),
         ),
         outputs=tuple(OutputQuant(name, -1.0, 1.0) for name in outputs),

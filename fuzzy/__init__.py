@@ -17,8 +17,8 @@ of rule bases and the crisp map; imported on its own, so ``import fuzzy`` stays 
 """
 
 from fuzzy.controller import Controller
-from fuzzy.crisp import CommandRates, CrispController
-from fuzzy.decision import COMMANDS, Command, Decision, DecisionArray
+from fuzzy.crisp import CrispController
+from fuzzy.decision import COMMANDS, Command, CommandRates, Decision, DecisionArray
 from fuzzy.defuzz import Defuzzifier
 from fuzzy.errors import NoRuleFiredError, RuleFileError
 from fuzzy.fuzzycontroller import FuzzyController

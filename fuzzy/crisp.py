@@ -29,38 +29,9 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzy.controller import broadcast_inputs
-from fuzzy.decision import Command, Decision, DecisionArray
+from fuzzy.decision import Command, CommandRates, Decision, DecisionArray
 
-__all__ = ["CommandRates", "CrispController"]
-
-
-@dataclass(frozen=True, slots=True)
-class CommandRates:
-    """Wheel rates ``(left_rate, right_rate)`` for each command letter, fractions of the maximum step rate.
-
-    Defaults: ``F`` both wheels forward at 0.7; ``L`` and ``R`` turn in place toward
-    the ball at 0.4 (left turn: left wheel back, right wheel forward); ``P`` spins in
-    place clockwise at 0.3 (slow enough that a 30 Hz camera sees the ball pass);
-    ``S`` holds; ``B`` both wheels back at 0.5.
-    """
-
-    P: tuple[float, float] = (0.3, -0.3)
-    F: tuple[float, float] = (0.7, 0.7)
-    S: tuple[float, float] = (0.0, 0.0)
-    B: tuple[float, float] = (-0.5, -0.5)
-    L: tuple[float, float] = (-0.4, 0.4)
-    R: tuple[float, float] = (0.4, -0.4)
-
-    def __post_init__(self) -> None:
-        for letter in "PFSBLR":
-            pair = getattr(self, letter)
-            if len(pair) != 2 or not all(-1.0 <= float(v) <= 1.0 for v in pair):
-                raise ValueError(f"CommandRates.{letter} must be two rates in [-1, 1], got {pair!r}")
-
-    def of(self, command: Command) -> tuple[float, float]:
-        """The ``(left_rate, right_rate)`` pair of one command letter."""
-        pair: tuple[float, float] = getattr(self, command)
-        return pair
+__all__ = ["CrispController"]
 
 
 @dataclass(frozen=True, slots=True)

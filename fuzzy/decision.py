@@ -1,4 +1,9 @@
-"""What a controller decides for one frame (or for arrays of frames)."""
+"""What a controller decides for one frame (or for arrays of frames), and the rates of the command letters.
+
+:class:`CommandRates` lives here, not with the crisp controller, because every part that
+speaks command letters needs it: the crisp rule, the search of the fuzzy controllers and
+the wire's legacy-rate table (:mod:`fuzzytrack.robot.protocol`).
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,7 @@ from typing import Final, Literal
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["COMMANDS", "Command", "Decision", "DecisionArray"]
+__all__ = ["COMMANDS", "Command", "CommandRates", "Decision", "DecisionArray"]
 
 Command = Literal["P", "F", "S", "B", "L", "R"]
 
@@ -19,6 +24,35 @@ COMMANDS: Final[tuple[Command, ...]] = ("P", "F", "S", "B", "L", "R")
 def _check_rate(name: str, value: float) -> None:
     if not (-1.0 <= value <= 1.0) or value != value:
         raise ValueError(f"Decision.{name} must be in [-1, 1], got {value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class CommandRates:
+    """Wheel rates ``(left_rate, right_rate)`` for each command letter, fractions of the maximum step rate.
+
+    Defaults: ``F`` both wheels forward at 0.7; ``L`` and ``R`` turn in place toward
+    the ball at 0.4 (left turn: left wheel back, right wheel forward); ``P`` spins in
+    place clockwise at 0.3 (slow enough that a 30 Hz camera sees the ball pass);
+    ``S`` holds; ``B`` both wheels back at 0.5.
+    """
+
+    P: tuple[float, float] = (0.3, -0.3)
+    F: tuple[float, float] = (0.7, 0.7)
+    S: tuple[float, float] = (0.0, 0.0)
+    B: tuple[float, float] = (-0.5, -0.5)
+    L: tuple[float, float] = (-0.4, 0.4)
+    R: tuple[float, float] = (0.4, -0.4)
+
+    def __post_init__(self) -> None:
+        for letter in "PFSBLR":
+            pair = getattr(self, letter)
+            if len(pair) != 2 or not all(-1.0 <= float(v) <= 1.0 for v in pair):
+                raise ValueError(f"CommandRates.{letter} must be two rates in [-1, 1], got {pair!r}")
+
+    def of(self, command: Command) -> tuple[float, float]:
+        """The ``(left_rate, right_rate)`` pair of one command letter."""
+        pair: tuple[float, float] = getattr(self, command)
+        return pair
 
 
 @dataclass(frozen=True, slots=True)

@@ -34,8 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzy.controller import broadcast_inputs
-from fuzzy.crisp import CommandRates
-from fuzzy.decision import Decision, DecisionArray
+from fuzzy.decision import CommandRates, Decision, DecisionArray
 from fuzzy.io import default_rules_path, load
 from fuzzy.system import FuzzySystem
 

@@ -29,6 +29,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any, Final
 
+from fuzzy.version import fuzzytrack_version
+
 __all__ = [
     "CSV_COLUMNS",
     "SCHEMA",
@@ -42,7 +44,6 @@ __all__ = [
     "RunLogWriter",
     "TrueState",
     "TruncatedRunLogWarning",
-    "fuzzytrack_version",
     "read_runlog",
     "to_csv",
 ]
@@ -59,16 +60,6 @@ class RunLogError(ValueError):
 
 class TruncatedRunLogWarning(UserWarning):
     """The last line of a run log was cut off (the writer stopped mid-line); it was skipped."""
-
-
-def fuzzytrack_version() -> str:
-    """The installed distribution's version, ``0+unknown`` when running from an uninstalled tree."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("fuzzytrack")
-    except PackageNotFoundError:
-        return "0+unknown"
 
 
 def _now_iso() -> str:

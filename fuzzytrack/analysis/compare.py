@@ -23,8 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzy.controller import Controller
-from fuzzy.crisp import CommandRates
-from fuzzy.decision import COMMANDS, DecisionArray
+from fuzzy.decision import COMMANDS, CommandRates, DecisionArray
 from fuzzytrack.sim.camera import Sensor
 from fuzzytrack.sim.metrics import MetricSettings, RunMetrics, compute_metrics, metrics_of_run, motion_class
 from fuzzytrack.sim.run import SimConfig, SimRun, save_run, simulate

@@ -51,8 +51,8 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzy.controller import Controller
-from fuzzy.crisp import CommandRates, CrispController
-from fuzzy.decision import Decision, DecisionArray
+from fuzzy.crisp import CrispController
+from fuzzy.decision import CommandRates, Decision, DecisionArray
 from fuzzytrack.sim.run import SimConfig, SimRun, simulate
 from fuzzytrack.sim.scenarios import Scenario
 

@@ -51,7 +51,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def _version() -> str:
-    from fuzzytrack.runlog import fuzzytrack_version
+    from fuzzy.version import fuzzytrack_version
 
     return fuzzytrack_version()
 

@@ -13,17 +13,18 @@ frame_errors flags crc``, parsed incrementally by :class:`ReplyParser`.
 
 The CRC is CRC-8/SMBUS (polynomial 0x07, init 0, no reflection, no final XOR) over
 every byte after the sync byte and before the CRC; ``crc8(b"123456789") == 0xF4``.
-Quantisers round half away from zero (PROTOCOL.md, "Numbers on the wire").
+Quantisers round half away from zero (PROTOCOL.md, "Numbers on the wire"); the numbers
+themselves have one home, :func:`codegen.fixedpoint.ball_quantisation`, shared with the
+generated tables.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Final
 
-from fuzzy.crisp import CommandRates
-from fuzzy.decision import COMMANDS, Command
+from codegen.fixedpoint import OUTPUT_FULL_SCALE, ball_quantisation
+from fuzzy.decision import COMMANDS, Command, CommandRates
 
 __all__ = [
     "BOX_SIZE_MAX_Q",
@@ -40,7 +41,6 @@ __all__ = [
     "REPLY_SYNC",
     "TYPE_MEASUREMENT",
     "TYPE_RATES",
-    "X_OFFSET_PX_PER_CODE",
     "ReplyParser",
     "StatusReply",
     "crc8",
@@ -55,7 +55,6 @@ __all__ = [
     "quantise_box_size",
     "quantise_rate",
     "quantise_x_offset",
-    "round_half_away",
 ]
 
 FRAME_SYNC: Final = 0xA5
@@ -66,11 +65,12 @@ MEASUREMENT_LEN: Final = 7
 RATE_LEN: Final = 6
 REPLY_LEN: Final = 9
 
-#: ``x_offset_q = round(x_offset_px / 2.5)``: the paper's 70 px band is 28 codes.
-X_OFFSET_PX_PER_CODE: Final = 2.5
-BOX_SIZE_MAX_Q: Final = 255
+_BALL: Final = ball_quantisation()
+_X_Q, _BOX_Q = _BALL.inputs
+_RATE_Q = _BALL.outputs[0]
+BOX_SIZE_MAX_Q: Final = _BOX_Q.code_max
 #: ``rate_q = round(rate * 127)``; -128 on the wire is read as -127.
-RATE_SCALE: Final = 127
+RATE_SCALE: Final = OUTPUT_FULL_SCALE
 
 REPLY_FLAG_WATCHDOG: Final = 0x01
 REPLY_FLAG_FUZZY: Final = 0x02
@@ -106,35 +106,24 @@ def crc8(data: bytes | bytearray | memoryview) -> int:
     return crc
 
 
-def round_half_away(value: float) -> int:
-    """Round to the nearest integer, halves away from zero (``2.5 -> 3``, ``-2.5 -> -3``)."""
-    if not math.isfinite(value):
-        raise ValueError(f"cannot quantise a non-finite value {value!r}")
-    return int(math.copysign(math.floor(abs(value) + 0.5), value))
-
-
-def _clamp(value: int, lo: int, hi: int) -> int:
-    return lo if value < lo else hi if value > hi else value
-
-
 def quantise_x_offset(x_offset_px: float) -> int:
     """``x_offset_q = clamp(round(x_offset_px / 2.5), -128, 127)`` (int8)."""
-    return _clamp(round_half_away(x_offset_px / X_OFFSET_PX_PER_CODE), -128, 127)
+    return int(_X_Q.quantise(x_offset_px))
 
 
 def quantise_box_size(box_size_px: float) -> int:
     """``box_size_q = clamp(round(box_size_px), 0, 255)`` (uint8)."""
-    return _clamp(round_half_away(box_size_px), 0, BOX_SIZE_MAX_Q)
+    return int(_BOX_Q.quantise(box_size_px))
 
 
 def quantise_rate(rate: float) -> int:
     """``rate_q = clamp(round(rate * 127), -127, 127)`` (int8; -128 is never sent)."""
-    return _clamp(round_half_away(rate * RATE_SCALE), -RATE_SCALE, RATE_SCALE)
+    return int(_RATE_Q.quantise(rate))
 
 
 def dequantise_rate(rate_q: int) -> float:
     """The rate fraction of a wire code; -128 counts as -127 (PROTOCOL.md)."""
-    return max(int(rate_q), -RATE_SCALE) / RATE_SCALE
+    return float(_RATE_Q.dequantise(max(int(rate_q), -RATE_SCALE)))
 
 
 def legacy_rates_q(rates: CommandRates | None = None) -> dict[Command, tuple[int, int]]:

@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 from codegen.fixedpoint import round_half_away
-from fuzzy.crisp import CommandRates, CrispController
+from fuzzy.crisp import CrispController
+from fuzzy.decision import CommandRates
 from fuzzytrack.sim.stepgen import DEFAULT_CONFIG, StepGen, StepGenConfig, TimedTargets, simulate
 
 REPO = Path(__file__).resolve().parents[2]

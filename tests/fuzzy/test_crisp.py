@@ -77,16 +77,6 @@ def test_vectorised_broadcasts_a_grid() -> None:
     assert set(np.unique(arr.command)) == {"P", "F", "S", "B", "L", "R"}
 
 
-def test_rates_are_documented_directions() -> None:
-    r = CommandRates()
-    assert r.F[0] > 0 and r.F[1] > 0  # forward
-    assert r.B[0] < 0 and r.B[1] < 0  # back
-    assert r.L[0] < r.L[1]  # left turn: right wheel faster
-    assert r.R[0] > r.R[1]
-    assert r.S == (0.0, 0.0)
-    assert r.P[0] == -r.P[1] != 0  # spin in place
-
-
 def test_thresholds_are_parameters() -> None:
     ctl = CrispController(centre_band_px=20, stop_min_px=100, stop_max_px=150)
     assert ctl.decide(30, 50, True).command == "R"
@@ -110,11 +100,6 @@ def test_custom_rates() -> None:
 def test_bad_parameters(kwargs: dict[str, float], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         CrispController(**kwargs)  # type: ignore[arg-type]
-
-
-def test_bad_rates() -> None:
-    with pytest.raises(ValueError, match=r"CommandRates\.F"):
-        CommandRates(F=(1.5, 0.0))
 
 
 @pytest.mark.parametrize(

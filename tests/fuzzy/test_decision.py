@@ -1,10 +1,10 @@
-"""Decision validation."""
+"""Decision validation and the command rates (fuzzy/decision.py)."""
 
 from __future__ import annotations
 
 import pytest
 
-from fuzzy import Decision
+from fuzzy import CommandRates, Decision
 
 
 def test_continuous_decision_has_no_letter() -> None:
@@ -24,3 +24,18 @@ def test_continuous_decision_has_no_letter() -> None:
 def test_bad_decisions(cmd: str | None, left: float, right: float, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         Decision(cmd, left, right)  # type: ignore[arg-type]
+
+
+def test_rates_are_documented_directions() -> None:
+    r = CommandRates()
+    assert r.F[0] > 0 and r.F[1] > 0  # forward
+    assert r.B[0] < 0 and r.B[1] < 0  # back
+    assert r.L[0] < r.L[1]  # left turn: right wheel faster
+    assert r.R[0] > r.R[1]
+    assert r.S == (0.0, 0.0)
+    assert r.P[0] == -r.P[1] != 0  # spin in place
+
+
+def test_bad_rates() -> None:
+    with pytest.raises(ValueError, match=r"CommandRates\.F"):
+        CommandRates(F=(1.5, 0.0))

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fuzzy.crisp import CommandRates, CrispController
+from fuzzy.crisp import CrispController
+from fuzzy.decision import CommandRates
 from fuzzytrack.analysis.compare import (
     Trace,
     check_claim,

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from fuzzy.crisp import CommandRates, CrispController
+from fuzzy.crisp import CrispController
+from fuzzy.decision import CommandRates
 from fuzzytrack.analysis.describing import (
     DeadZoneRelay,
     YawLoopModel,

@@ -108,20 +108,27 @@ def _needs_fis(stream: bytes) -> bool:
     return False
 
 
-def test_round_half_away_from_zero() -> None:
+def test_quantisers_round_half_away_from_zero() -> None:
     # PROTOCOL.md: round is round-half-away-from-zero (Python's round() is half-to-even).
-    cases = {0.5: 1, 1.5: 2, 2.5: 3, -0.5: -1, -2.5: -3, 0.49: 0, -0.49: 0, 127.5: 128}
-    for value, expected in cases.items():
-        assert P.round_half_away(value) == expected, value
+    cases = {1.25: 1, 3.75: 2, 6.25: 3, -1.25: -1, -6.25: -3, 1.2: 0, -1.2: 0}
+    for x_offset_px, expected in cases.items():
+        assert P.quantise_x_offset(x_offset_px) == expected, x_offset_px
+    assert P.quantise_box_size(0.5) == 1 and P.quantise_box_size(2.5) == 3
     with pytest.raises(ValueError, match="non-finite"):
-        P.round_half_away(float("nan"))
+        P.quantise_x_offset(float("nan"))
 
 
-def test_round_half_away_agrees_with_codegen() -> None:
-    fixedpoint = pytest.importorskip("codegen.fixedpoint")
-    values = np.arange(-400.0, 400.0, 0.25)
-    ours = np.array([P.round_half_away(v) for v in values])
-    np.testing.assert_array_equal(ours, fixedpoint.round_half_away(values))
+def test_wire_codes_are_the_tables_codes() -> None:
+    # One home for the wire's numbers: the codes the host sends are the codes the generated
+    # tables are indexed by (codegen.fixedpoint.ball_quantisation).
+    from codegen.fixedpoint import ball_quantisation
+
+    q = ball_quantisation()
+    xs = np.arange(-400.0, 400.0, 0.25)
+    np.testing.assert_array_equal([P.quantise_x_offset(v) for v in xs], q.inputs[0].quantise(xs))
+    np.testing.assert_array_equal([P.quantise_box_size(v) for v in xs], q.inputs[1].quantise(xs))
+    rates = np.linspace(-1.2, 1.2, 961)
+    np.testing.assert_array_equal([P.quantise_rate(v) for v in rates], q.outputs[0].quantise(rates))
 
 
 def test_quantisers_follow_protocol_table() -> None:
