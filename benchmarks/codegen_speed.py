@@ -20,9 +20,6 @@
 from __future__ import annotations
 
 import argparse
-import os
-import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -37,8 +34,9 @@ from codegen.emit_c import emit_c, write_c  # noqa: E402
 from codegen.grid import parse_grid  # noqa: E402
 from codegen.source import default_rules_file, load_rules  # noqa: E402
 from codegen.tables import build_tables, sample_rule_base  # noqa: E402
+from fuzzytrack.pic.gpsim import GpsimScript, parse_cycles, run_gpsim  # noqa: E402
+from fuzzytrack.pic.toolchain import ToolchainError, find_toolchain  # noqa: E402
 
-PIC = Path(os.environ.get("FUZZYTRACK_PIC_PREFIX", "/opt/fuzzytrack-pic"))
 # The PIC18F4550 (budget 400) is measured by `fuzzytrack firmware bench --target 18f4550`
 # on the real firmware; this bare harness's SDCC start-up code does not run in gpsim's 18F4550.
 CHIPS = (("pic14", "16f877a", "pic16f877a.h", 1500),)
@@ -117,8 +115,7 @@ def bench_generation(rules: Path, repeat: int) -> None:
                 print(f"{grid} {method:<8} generate + emit: {dt * 1e3:8.1f} ms = {dt / base:6.1f} x baseline")
 
 
-def _cycles(work: Path, port: str, chip: str, device: str, call: str) -> list[int]:
-    sdcc = str(PIC / "bin" / "sdcc")
+def _cycles(work: Path, sdcc: str, port: str, chip: str, device: str, call: str) -> list[int]:
     config = "#pragma config XINST = OFF" if port == "pic16" else ""
     xs = ", ".join(str(x) for x, _ in INPUTS)
     bs = ", ".join(str(b) for _, b in INPUTS)
@@ -141,26 +138,22 @@ def _cycles(work: Path, port: str, chip: str, device: str, call: str) -> list[in
         capture_output=True,
     )
     port_reg = "portb" if port == "pic14" else "0xf81"
-    script = f"break w {port_reg}\n" + "run\ncycles\n" * 16 + "quit\n"
-    (work / "s.stc").write_text(script, encoding="utf-8")
-    r = subprocess.run(
-        ["gpsim", "-i", "-p", f"p{chip}", "-s", "main.cod", "-c", "s.stc"],
-        cwd=work,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    counts = [int(m) for m in re.findall(r"^(?:\*\*gpsim> )?(\d+) = 0x[0-9A-Fa-f]+$", r.stdout, flags=re.M)]
+    script = GpsimScript(chip).add(f"break w {port_reg}")
+    for _ in range(16):
+        script.run().print_cycles()
+    out = run_gpsim(work / "main.cod", script, timeout_s=300)
+    counts = parse_cycles(out)
     if len(counts) < 16:
-        raise SystemExit(f"gpsim gave {len(counts)} cycle counts, expected 16:\n{r.stdout[-2000:]}")
+        raise SystemExit(f"gpsim gave {len(counts)} cycle counts, expected 16:\n{out[-2000:]}")
     # each call sits between a PORTB=1 and a PORTB=2 write; subtract the write itself
     return [counts[2 * k + 1] - counts[2 * k] for k in range(8)]
 
 
 def bench_pic(rules: Path) -> None:
-    if not (PIC / "bin" / "sdcc").exists() or shutil.which("gpsim") is None:
-        print("PIC cycles: skipped (needs bash firmware/toolchain/install.sh)")
+    try:
+        sdcc = str(find_toolchain(need_gpsim=True).sdcc)
+    except ToolchainError as exc:
+        print(f"PIC cycles: skipped ({exc})")
         return
     tables = build_tables(load_rules(rules), parse_grid("17x17"))
     src = emit_c(tables)
@@ -175,8 +168,8 @@ def bench_pic(rules: Path) -> None:
                 source = source.replace(f"{name}[", f"{alias}[")
             write_c(type(src)(src.header_name, src.header, src.source_name, source), work)
             (work / "naive.c").write_text("#define N1 17\n" + NAIVE, encoding="utf-8")
-            fast = _cycles(work, port, chip, device, "fis_eval")
-            slow = _cycles(work, port, chip, device, "naive_eval")
+            fast = _cycles(work, sdcc, port, chip, device, "fis_eval")
+            slow = _cycles(work, sdcc, port, chip, device, "naive_eval")
         print(
             f"PIC{chip.upper()} fis_eval (2 outputs, 17x17): mean {sum(fast) / 8:7.0f} cycles, "
             f"max {max(fast):5d} (budget {budget} for the whole update); naive * and /: mean "

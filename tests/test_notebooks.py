@@ -147,7 +147,7 @@ def test_tables_written_and_firmware_cells(executed: dict[str, Any]) -> None:
     for f in ("fuzzy_tables.c", "fuzzy_tables.h", "report.json"):
         assert (out / "tables" / f).is_file(), f
     text = _all_text(executed["02_generate_pic_tables.ipynb"])
-    from fuzzytrack.pic.firmware import ToolchainError, find_toolchain
+    from fuzzytrack.pic.toolchain import ToolchainError, find_toolchain
 
     try:
         find_toolchain(need_gpsim=True)

@@ -56,7 +56,8 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _cli_errors() -> tuple[type[Exception], ...]:
-    from fuzzytrack.pic.firmware import BuildError, ToolchainError
+    from fuzzytrack.pic.build import BuildError
+    from fuzzytrack.pic.toolchain import ToolchainError
 
     return (ToolchainError, BuildError)
 
@@ -64,7 +65,7 @@ def _cli_errors() -> tuple[type[Exception], ...]:
 def run_build(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack firmware build``."""
     from fuzzytrack.cli import CliError
-    from fuzzytrack.pic.firmware import build
+    from fuzzytrack.pic.build import build
 
     try:
         res = build(args.target, args.tables)
@@ -95,7 +96,7 @@ def run_build(args: argparse.Namespace) -> int:
 def run_bench(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack firmware bench``."""
     from fuzzytrack.cli import CliError
-    from fuzzytrack.pic.firmware import CycleStat, bench
+    from fuzzytrack.pic.bench import CycleStat, bench
 
     try:
         res = bench(args.target, args.tables)

@@ -106,10 +106,11 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from fuzzytrack.cli import CliError
+    from fuzzytrack.robot.backends.host import HostFirmware
     from fuzzytrack.robot.controllers import make_controller
     from fuzzytrack.robot.link import SerialLink
     from fuzzytrack.robot.track import default_mode, run_track
-    from fuzzytrack.robot.virtual import HostFirmware, VirtualRobot
+    from fuzzytrack.robot.virtual import VirtualRobot
     from vision.sources import open_source
 
     if args.rules is not None and args.controller != "fuzzy":

@@ -38,13 +38,15 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     from fuzzytrack.cli import CliError
-    from fuzzytrack.robot.virtual import FirmwareBackend, HostFirmware, VirtualRobot
+    from fuzzytrack.robot.backends import FirmwareBackend
+    from fuzzytrack.robot.backends.host import HostFirmware
+    from fuzzytrack.robot.virtual import VirtualRobot
 
     backend: FirmwareBackend
     if args.gpsim:
-        from fuzzytrack.robot.virtual import GpsimFirmware
+        from fuzzytrack.robot.backends.gpsim import GpsimFirmware
 
-        # GpsimUnavailable is an OSError: one line naming the install command, exit 1.
+        # ToolchainError is an OSError: one line naming the install command, exit 1.
         backend = GpsimFirmware(chip=args.chip, hex_path=args.hex)
     else:
         backend = HostFirmware(args.lib)

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fuzzytrack.pic.firmware import FIRMWARE_DIR, GpsimScript, run_gpsim
+from fuzzytrack.pic.gpsim import GpsimScript, run_gpsim
+from fuzzytrack.pic.toolchain import FIRMWARE_DIR
 
 TABLES = FIRMWARE_DIR / "generated"
 PORTS = {"16f877a": "-mpic14", "18f4550": "-mpic16"}

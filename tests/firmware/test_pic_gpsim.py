@@ -24,24 +24,18 @@ from pathlib import Path
 
 import pytest
 
-from fuzzytrack.pic.firmware import (
-    FIRMWARE_DIR,
-    INSTALL_COMMAND,
-    TARGETS,
-    BuildResult,
+from fuzzytrack.pic.bench import bench
+from fuzzytrack.pic.build import BuildResult, build, parse_map, parse_map_symbols
+from fuzzytrack.pic.gpsim import (
     GpsimScript,
     RegisterWrite,
-    ToolchainError,
-    bench,
-    build,
     parse_breaks,
     parse_cycles,
-    parse_map,
-    parse_map_symbols,
     parse_register_log,
     parse_uart_bytes,
     run_gpsim,
 )
+from fuzzytrack.pic.toolchain import FIRMWARE_DIR, INSTALL_COMMAND, TARGETS, ToolchainError
 from fuzzytrack.robot.protocol import (
     REPLY_FLAG_BALL_FOUND,
     REPLY_FLAG_FUZZY,
@@ -415,7 +409,8 @@ def _host_replay(session: Session) -> list[tuple[int, int, int, int]]:
     arrived; the host build (libfwhost.so, the same C compiled by gcc) then runs one
     app_tick per tick like the PIC's timer interrupt.
     """
-    from fuzzytrack.robot.virtual import HostFirmware, build_host_lib
+    from fuzzytrack.pic.build import build_host_lib
+    from fuzzytrack.robot.backends.host import HostFirmware
 
     host = HostFirmware(build_host_lib())
     host.reset()

@@ -11,6 +11,7 @@ measurement frame is answered with zero rates and the fuzzy flag set.
 
 from __future__ import annotations
 
+from fuzzytrack.robot.backends import MotorState
 from fuzzytrack.robot.protocol import (
     FRAME_SYNC,
     LEGACY_BYTES,
@@ -26,7 +27,6 @@ from fuzzytrack.robot.protocol import (
     crc8,
     legacy_rates_q,
 )
-from fuzzytrack.robot.virtual import MotorState
 
 TICK_HZ = 10_000
 FRAME_TIMEOUT_TICKS = TICK_HZ * 20 // 1000
@@ -53,7 +53,7 @@ def crisp_q(x_offset_q: int, box_size_q: int) -> str:
 
 
 class ChipModel:
-    """PROTOCOL.md's chip behaviour; a :class:`fuzzytrack.robot.virtual.FirmwareBackend`."""
+    """PROTOCOL.md's chip behaviour; a :class:`fuzzytrack.robot.backends.FirmwareBackend`."""
 
     name = "model"
     tick_hz = TICK_HZ

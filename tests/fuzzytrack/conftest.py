@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from fuzzytrack.robot.virtual import FIRMWARE_DIR, HostFirmware, build_pic_hex
+from fuzzytrack.pic.build import build
+from fuzzytrack.pic.toolchain import FIRMWARE_DIR
+from fuzzytrack.robot.backends.host import HostFirmware
 
 
 @pytest.fixture(scope="session")
@@ -34,7 +36,7 @@ def pic_hex(pic_toolchain: Path, tmp_path_factory: pytest.TempPathFactory) -> Pa
     hex_path = FIRMWARE_DIR / "build" / "16f877a" / "fw.hex"
     if not hex_path.is_file():
         try:
-            hex_path = build_pic_hex("16f877a")
+            hex_path = build("16f877a").hex_path
         except OSError as exc:
             pytest.skip(f"cannot build the PIC hex here: {str(exc).splitlines()[-1]}")
     copy = tmp_path_factory.mktemp("pic") / "fw16f877a.hex"

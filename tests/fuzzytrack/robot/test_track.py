@@ -17,11 +17,14 @@ import numpy as np
 import pytest
 
 from fuzzytrack.cli import main
+from fuzzytrack.pic.toolchain import FIRMWARE_DIR
 from fuzzytrack.robot import protocol as P
+from fuzzytrack.robot.backends.gpsim import GpsimFirmware
+from fuzzytrack.robot.backends.host import HostFirmware
 from fuzzytrack.robot.controllers import make_controller
 from fuzzytrack.robot.link import SerialLink
 from fuzzytrack.robot.track import TrackSummary, run_track
-from fuzzytrack.robot.virtual import FIRMWARE_DIR, GpsimFirmware, HostFirmware, VirtualRobot
+from fuzzytrack.robot.virtual import VirtualRobot
 from fuzzytrack.runlog import FrameRecord, TruncatedRunLogWarning, read_runlog
 from tests.fuzzytrack.chipmodel import crisp_q
 from tests.fuzzytrack.helpers import SyntheticFrame, ball_image, synthetic_frames

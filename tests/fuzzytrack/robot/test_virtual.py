@@ -13,8 +13,10 @@ from pathlib import Path
 import pytest
 
 from fuzzytrack.robot import protocol as P
+from fuzzytrack.robot.backends.gpsim import GpsimFirmware
+from fuzzytrack.robot.backends.host import HostFirmware
 from fuzzytrack.robot.link import SerialLink
-from fuzzytrack.robot.virtual import GpsimFirmware, HostFirmware, VirtualRobot
+from fuzzytrack.robot.virtual import VirtualRobot
 from tests.fuzzytrack.helpers import VECTORS, RxVector, load_vectors
 
 #: The installed console script, as users run it.
