@@ -7,7 +7,8 @@ Rule files: ``load(path)`` (``.fis``/``.fcl``/``.fll`` by extension) gives a
 :class:`FuzzySystem`; ``system.evaluate(**inputs)`` (numpy arrays, broadcast) gives a
 dict of outputs, ``system.activations(**inputs)`` the rule strengths,
 ``save(system, path)`` writes, ``convert(system, fmt)`` adopts another format's
-conventions, ``skfuzzy_bridge.to_skfuzzy(system)`` builds the scikit-fuzzy equivalent.  The packaged
+conventions, ``skfuzzy_bridge.to_skfuzzy(system)`` builds the scikit-fuzzy equivalent and
+``from_skfuzzy(control_system)`` brings a scikit-fuzzy ``ControlSystem`` in.  The packaged
 ball-following rule base is ``default_rules_path()``; :class:`FuzzyController` drives
 the robot with it.  Modules: ``terms`` (membership functions), ``norms``, ``defuzz``,
 ``model`` (variables, terms of variables, rules, rule blocks), ``system``
@@ -32,6 +33,7 @@ from fuzzy.model import (
     Rule,
     RuleBlock,
 )
+from fuzzy.skfuzzy_import import from_skfuzzy
 from fuzzy.system import FuzzySystem
 from fuzzy.terms import Term
 
@@ -60,6 +62,7 @@ __all__ = [
     "convert",
     "default_rules_path",
     "dumps",
+    "from_skfuzzy",
     "load",
     "loads",
     "save",

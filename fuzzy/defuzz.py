@@ -17,6 +17,15 @@ with ``midpoints`` (fuzzylite) the bisector balances areas from both ends, ``mom
 middle of the first plateau of maxima, ``som``/``lom`` its first/last sample, maxima
 compared within fuzzylite's ``macheps = 1e-6``.
 
+``sampling="skfuzzy"`` (scikit-fuzzy's ``ControlSystemSimulation``): the same
+``resolution`` end points as MATLAB, but integrated as scikit-fuzzy does
+(:func:`defuzzify_skfuzzy`): each term concluded by a rule adds the points where its
+sampled membership crosses its cut level, the aggregated set ``max_t min(a_t, m_t)`` is
+read at those points too, and the centroid and bisector integrate the piecewise-linear
+set through them exactly (trapezoids); ``mom``/``som``/``lom`` are the mean/smallest/
+largest of those points at the maximum.  It needs each term's cut, not only the
+aggregated samples, so :func:`defuzzify_sampled` does not take it.
+
 Weighted defuzzifiers (``wtaver``, ``wtsum``) need no sampling: ``sum(w z) / sum(w)``
 and ``sum(w z)`` over the rules' firing strengths ``w`` and output values ``z``.
 """
@@ -36,11 +45,12 @@ __all__ = [
     "Defuzzifier",
     "Sampling",
     "defuzzify_sampled",
+    "defuzzify_skfuzzy",
     "sample_points",
 ]
 
 FloatArray = npt.NDArray[np.float64]
-Sampling = Literal["endpoints", "midpoints"]
+Sampling = Literal["endpoints", "midpoints", "skfuzzy"]
 
 INTEGRAL_METHODS: Final[tuple[str, ...]] = ("centroid", "bisector", "mom", "som", "lom")
 WEIGHTED_METHODS: Final[tuple[str, ...]] = ("wtaver", "wtsum")
@@ -59,8 +69,8 @@ class Defuzzifier:
         One of :data:`INTEGRAL_METHODS` or :data:`WEIGHTED_METHODS`.
     resolution : int
         Number of sample points of the output universe (integral methods only).
-    sampling : {'endpoints', 'midpoints'}
-        Where the samples lie (see the module docstring).
+    sampling : {'endpoints', 'midpoints', 'skfuzzy'}
+        Where the samples lie and how they are integrated (see the module docstring).
     """
 
     method: str = "centroid"
@@ -73,8 +83,8 @@ class Defuzzifier:
                 f"unknown defuzzifier {self.method!r}; expected one of "
                 f"{', '.join(INTEGRAL_METHODS + WEIGHTED_METHODS)}"
             )
-        if self.sampling not in ("endpoints", "midpoints"):
-            raise ValueError(f"sampling must be 'endpoints' or 'midpoints', got {self.sampling!r}")
+        if self.sampling not in ("endpoints", "midpoints", "skfuzzy"):
+            raise ValueError(f"sampling must be 'endpoints', 'midpoints' or 'skfuzzy', got {self.sampling!r}")
         if int(self.resolution) != self.resolution or self.resolution < 2:
             raise ValueError(f"defuzzifier resolution must be an integer >= 2, got {self.resolution!r}")
 
@@ -90,7 +100,7 @@ class Defuzzifier:
 
 def sample_points(lo: float, hi: float, resolution: int, sampling: Sampling) -> FloatArray:
     """Sample points of an output universe, shape (resolution,); see the module docstring."""
-    if sampling == "endpoints":
+    if sampling in ("endpoints", "skfuzzy"):
         return np.linspace(lo, hi, int(resolution))
     dx = (hi - lo) / resolution
     return lo + (np.arange(int(resolution), dtype=np.float64) + 0.5) * dx
@@ -115,6 +125,8 @@ def defuzzify_sampled(method: str, y: FloatArray, mu: FloatArray, sampling: Samp
     ndarray, shape (P,)
         Crisp values; NaN where the set is empty (zero area or zero maximum).
     """
+    if sampling == "skfuzzy":
+        raise ValueError("scikit-fuzzy's integration needs each term's cut: use defuzzify_skfuzzy")
     total = mu.sum(axis=1)
     empty = ~(total > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -203,3 +215,125 @@ def _maxima_fuzzylite(method: str, y: FloatArray, mu: FloatArray) -> FloatArray:
     if method == "mom":
         return np.asarray((x_small + x_large) / 2.0, dtype=np.float64)
     return x_small if method == "som" else x_large
+
+
+def defuzzify_skfuzzy(method: str, y: FloatArray, cuts: FloatArray, samples: FloatArray) -> FloatArray:
+    """Defuzzify as scikit-fuzzy 0.5's ``CrispValueCalculator`` does (module docstring).
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`INTEGRAL_METHODS`.
+    y : ndarray, shape (N,)
+        The output universe (increasing).
+    cuts : ndarray, shape (T, P)
+        Activation of each term concluded by some rule (its cut level), per input point.
+    samples : ndarray, shape (T, N)
+        Each of those terms' membership at ``y``.
+
+    Returns
+    -------
+    ndarray, shape (P,)
+        Crisp values; NaN where the aggregated set is empty (scikit-fuzzy raises there).
+    """
+    if method not in INTEGRAL_METHODS:
+        raise ValueError(f"{method!r} is not an integral defuzzifier")
+    n_pts = cuts.shape[1]
+    out = np.empty(n_pts)
+    # Per point the upsampled universe has up to N + T (N - 1) points; blocks keep it small.
+    step = max(1, (1 << 17) // max(1, y.size * (1 + samples.shape[0])))
+    for start in range(0, n_pts, step):
+        stop = min(n_pts, start + step)
+        out[start:stop] = _skfuzzy_block(method, y, cuts[:, start:stop], samples)
+    return out
+
+
+def _skfuzzy_block(method: str, y: FloatArray, cuts: FloatArray, samples: FloatArray) -> FloatArray:
+    n_terms, n = samples.shape
+    p = cuts.shape[1]
+    dy = y[1:] - y[:-1]
+    parts: list[FloatArray] = []
+    for t in range(n_terms):
+        # Only a segment where the term changes can cross a cut level.
+        j = np.flatnonzero(samples[t, :-1] != samples[t, 1:])
+        m0, m1 = samples[t, j][None, :], samples[t, j + 1][None, :]
+        c = cuts[t][:, None]
+        # skfuzzy's _interp_universe_fast: segments where "mf >= cut" changes (">" for a
+        # zero cut), the crossing by linear interpolation, in its order of operations.
+        cross = np.where(c == 0.0, (m0 > c) != (m1 > c), (m0 >= c) != (m1 >= c))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = y[j][None, :] + (c - m0) * dy[j][None, :] / (m1 - m0)
+        parts.append(np.where(cross, xc, np.nan))
+    xc = np.concatenate(parts, axis=1) if parts else np.zeros((p, 0))
+    xs = np.concatenate([np.broadcast_to(y, (p, n)), xc], axis=1)
+    xs.sort(axis=1)  # NaN last
+    # numpy.union1d: distinct points only; the missing ones move to the end as copies of
+    # the last point (zero-width segments, which every formula below skips).
+    valid = ~np.isnan(xs)
+    valid[:, 1:] &= xs[:, 1:] != xs[:, :-1]
+    order = np.argsort(~valid, axis=1, kind="stable")
+    xs = np.take_along_axis(xs, order, axis=1)
+    valid = np.take_along_axis(valid, order, axis=1)
+    count = valid.sum(axis=1)
+    last = xs[np.arange(p), count - 1]
+    xs = np.where(valid, xs, last[:, None])
+    mu = np.zeros_like(xs)
+    for t in range(n_terms):
+        if not cuts[t].any():
+            continue  # min(0, mu) adds nothing to a max of non-negative sets
+        term = np.interp(xs, y, samples[t], left=0.0, right=0.0)
+        np.maximum(mu, np.minimum(cuts[t][:, None], term), out=mu)
+    empty = ~(mu.sum(axis=1) > 0)  # skfuzzy: "mfx.sum() == 0" raises EmptyMembershipError
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if method == "centroid":
+            res = _skfuzzy_centroid(xs, mu)
+        elif method == "bisector":
+            res = _skfuzzy_bisector(xs, mu)
+        else:
+            peak = mu.max(axis=1, keepdims=True)
+            at = (mu == peak) & valid
+            if method == "mom":
+                res = (np.where(at, xs, 0.0)).sum(axis=1) / at.sum(axis=1)
+            elif method == "som":
+                res = np.where(at, xs, np.inf).min(axis=1)
+            else:
+                res = np.where(at, xs, -np.inf).max(axis=1)
+    return np.where(empty, np.nan, res)
+
+
+def _segments(xs: FloatArray, mu: FloatArray) -> tuple[FloatArray, ...]:
+    x1, x2 = xs[:, :-1], xs[:, 1:]
+    y1, y2 = mu[:, :-1], mu[:, 1:]
+    skip = ((y1 == 0.0) & (y2 == 0.0)) | (x1 == x2)
+    area = np.where(skip, 0.0, 0.5 * (x2 - x1) * (y1 + y2))
+    return x1, x2, y1, y2, skip, area
+
+
+def _skfuzzy_centroid(xs: FloatArray, mu: FloatArray) -> FloatArray:
+    # Each trapezoid's moment about 0: (x2 - x1) (x1 (2 y1 + y2) + x2 (y1 + 2 y2)) / 6,
+    # the same as skfuzzy's rectangle/triangle/trapezoid cases.
+    x1, x2, y1, y2, skip, area = _segments(xs, mu)
+    moment = np.where(skip, 0.0, (x2 - x1) * (x1 * (2.0 * y1 + y2) + x2 * (y1 + 2.0 * y2)) / 6.0)
+    return np.asarray(moment.sum(axis=1) / np.fmax(area.sum(axis=1), np.finfo(float).eps), dtype=np.float64)
+
+
+def _skfuzzy_bisector(xs: FloatArray, mu: FloatArray) -> FloatArray:
+    x1, x2, y1, y2, skip, area = _segments(xs, mu)
+    total = area.sum(axis=1)
+    # skfuzzy keeps 0 as the running area of a skipped segment (its accum_area list), which
+    # matters only when the segment before the bisecting one is skipped.
+    acc = np.where(skip, 0.0, np.cumsum(area, axis=1))
+    rows = np.arange(xs.shape[0])
+    idx = np.argmax(acc >= (total / 2.0)[:, None], axis=1)
+    before = np.where(idx > 0, acc[rows, np.maximum(idx - 1, 0)], 0.0)
+    sub = total / 2.0 - before
+    a, b = x1[rows, idx], x2[rows, idx]
+    ya, yb = y1[rows, idx], y2[rows, idx]
+    w = b - a
+    slope = (yb - ya) / w
+    rect = sub / ya + a
+    rise = a + np.sqrt(2.0 * sub * w / yb)
+    fall = b - np.sqrt(w * w - 2.0 * sub * w / ya)
+    trap = a - (ya - np.sqrt(ya * ya + 2.0 * slope * sub)) / slope
+    res = np.where(ya == yb, rect, np.where(ya == 0.0, rise, np.where(yb == 0.0, fall, trap)))
+    return np.asarray(res, dtype=np.float64)

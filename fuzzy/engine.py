@@ -32,7 +32,7 @@ from typing import Any, Final, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from fuzzy.defuzz import defuzzify_sampled
+from fuzzy.defuzz import defuzzify_sampled, defuzzify_skfuzzy
 from fuzzy.model import (
     HEDGES,
     Conclusion,
@@ -427,6 +427,9 @@ class Plan:
             m = ov.terms[t].membership(y)
             return 1.0 - m if complement else m
 
+        if ov.defuzzifier.sampling == "skfuzzy":
+            return self._skfuzzy(ov, y, concl, deg)
+
         # With max aggregation, conclusions on the same set are grouped: for any T-norm T,
         # max_k T(a_k, m) = T(max_k a_k, m) because T is monotone.
         groups: list[tuple[str, FloatArray, FloatArray]] = []  # (implication, strength, samples)
@@ -450,10 +453,31 @@ class Plan:
             out[start:stop] = defuzzify_sampled(ov.defuzzifier.method, y, mu, ov.defuzzifier.sampling)
         return out
 
+    def _skfuzzy(
+        self, ov: OutputVariable, y: FloatArray, concl: list[tuple[int, int, Conclusion]], deg: FloatArray
+    ) -> FloatArray:
+        # scikit-fuzzy: one cut per term (max over its rules), min implication, max aggregation.
+        blocks = self.system.blocks
+        if ov.aggregation != "max" or any(
+            blocks[int(self.rule_block[g])].implication != "min" or c.complement for g, _, c in concl
+        ):
+            raise ValueError(
+                f"output {ov.name!r}: scikit-fuzzy's integration needs min implication, max "
+                "aggregation and no complemented conclusions"
+            )
+        cuts: dict[int, FloatArray] = {}
+        for k, (_, t, _) in enumerate(concl):
+            cuts[t] = deg[k] if t not in cuts else np.maximum(cuts[t], deg[k])
+        terms = sorted(cuts)
+        samples = np.stack([ov.terms[t].membership(y) for t in terms])
+        return defuzzify_skfuzzy(ov.defuzzifier.method, y, np.stack([cuts[t] for t in terms]), samples)
+
     def _fast_table(self, i: int, ov: OutputVariable, y: FloatArray) -> _Table | None:
         blocks = self.system.blocks
         concl = self.conclusions[i]
         if ov.defuzzifier.method != "centroid" or ov.aggregation != "max" or not concl:
+            return None
+        if ov.defuzzifier.sampling == "skfuzzy":
             return None
         if any(
             blocks[int(self.rule_block[g])].implication != "min" or c.complement or c.hedges

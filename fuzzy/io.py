@@ -150,7 +150,9 @@ def convert(system: FuzzySystem, fmt: str) -> Conversion:
                 new = dataclasses.replace(new, lock_range=False)
         else:
             if d.is_integral and d.sampling != "midpoints":
-                changes.append(f"{o.name}: {d.resolution} end points -> {d.resolution} fuzzylite midpoints")
+                changes.append(
+                    f"{o.name}: {d.resolution} {d.sampling} samples -> {d.resolution} fuzzylite midpoints"
+                )
                 new = dataclasses.replace(new, defuzzifier=Defuzzifier(d.method, d.resolution, "midpoints"))
             if o.no_rule == "raise":
                 changes.append(f"{o.name}: no-rule policy raise -> default {o.default!r}")

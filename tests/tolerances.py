@@ -68,6 +68,16 @@ VISION_FAST_RECALL_GAP = 0.02
 VISION_VIDEO_MIN_IN_VIEW = 0.97
 VISION_VIDEO_MAX_BALL_FREE = 0.02
 
+#: fuzzy.from_skfuzzy against scikit-fuzzy's compute() (issue 19), as a fraction of the
+#: output range: piecewise-linear terms with vertices on the universe samples, and the
+#: output integrated by scikit-fuzzy's own arithmetic, so agreement to rounding.
+SKFUZZY_IMPORT_REL_TOL = 1e-12
+
+#: The same with Gaussian inputs sampled every 0.1 (sigma 2): scikit-fuzzy interpolates
+#: them linearly, at most h^2 / (8 sigma^2) = 3.1e-4 off in membership, fuzzytrack
+#: evaluates the Gaussian; the measured output difference is below this fraction.
+SKFUZZY_GAUSS_INTERP_TOL = 1e-3
+
 #: Resolution of the dense grid on which the default rule base is compared with
 #: scikit-fuzzy (pixels between grid points, both inputs; 129 x 97 points).
 SKFUZZY_GRID_STEP_PX = 5.0
