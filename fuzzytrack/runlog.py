@@ -23,11 +23,12 @@ import json
 import math
 import warnings
 from collections.abc import Iterator, Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields, is_dataclass
 from datetime import UTC, datetime
+from functools import cache
 from pathlib import Path
-from types import TracebackType
-from typing import IO, Any, Final
+from types import TracebackType, UnionType
+from typing import IO, Any, Final, Union, get_args, get_origin, get_type_hints
 
 from fuzzy.version import fuzzytrack_version
 
@@ -38,6 +39,7 @@ __all__ = [
     "EventRecord",
     "FrameRecord",
     "LinkRecord",
+    "LinkTotals",
     "RunHeader",
     "RunLog",
     "RunLogError",
@@ -121,18 +123,37 @@ class RunHeader:
         return {"type": "header", "schema": SCHEMA, "schema_version": SCHEMA_VERSION, **asdict(self)}
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class LinkRecord:
-    """The serial link's state after one frame's exchange.
+@dataclass(slots=True, kw_only=True)
+class LinkTotals:
+    """Running totals of one serial link: the counters every frame record logs.
+
+    :class:`fuzzytrack.robot.link.LinkCounters` extends them with the counters that
+    are not logged; :class:`LinkRecord` is them plus the link's state after a frame.
+
+    Parameters
+    ----------
+    sent, acked, corrupt, lost, unsent, reconnects : int
+        Messages written, messages whose status reply arrived, corrupt replies (bad
+        CRC), messages given up on without a reply, messages that could not be written
+        (port down), successful reconnections.
+    """
+
+    sent: int = 0
+    acked: int = 0
+    corrupt: int = 0
+    lost: int = 0
+    unsent: int = 0
+    reconnects: int = 0
+
+
+@dataclass(slots=True, kw_only=True)
+class LinkRecord(LinkTotals):
+    """The serial link's state after one frame's exchange: the totals (:class:`LinkTotals`) and
 
     Parameters
     ----------
     connected : bool
         Whether the port was open at the end of the frame; a run of False is a gap.
-    sent, acked, corrupt, lost, unsent, reconnects : int
-        Running totals: messages written, messages whose status reply arrived, corrupt
-        replies (bad CRC), messages given up on without a reply, messages that could
-        not be written (port down), successful reconnections.
     acked_this_frame : bool
         Whether this frame's own message was acknowledged before the next frame.
     chip_command : str or None
@@ -141,15 +162,14 @@ class LinkRecord:
         Target rates (int8 codes) in the latest status reply.
     chip_flags : int or None
         ``flags`` byte of the latest status reply (bit 0: watchdog stop).
+
+    Notes
+    -----
+    Not frozen, unlike the other records: a frozen dataclass cannot extend the
+    mutable :class:`LinkTotals` the link counts in.
     """
 
     connected: bool
-    sent: int = 0
-    acked: int = 0
-    corrupt: int = 0
-    lost: int = 0
-    unsent: int = 0
-    reconnects: int = 0
     acked_this_frame: bool = False
     chip_command: str | None = None
     chip_left_rate_q: int | None = None
@@ -189,6 +209,8 @@ class FrameRecord:
         Seconds since the run started (host monotonic clock, or simulated time).
     frame_index : int
         The source's frame index.
+    frame_timestamp_s : float or None
+        The source's own timestamp of the frame.
     found : bool
         Whether the detector found the ball.
     x_offset_px, box_size_px, cx_px, cy_px, radius_px : float or None
@@ -199,8 +221,6 @@ class FrameRecord:
         The decided command letter (None for a continuous controller).
     left_rate, right_rate : float
         Decided wheel rates, fractions of the maximum step rate.
-    frame_timestamp_s : float or None
-        The source's own timestamp of the frame.
     detect_s, loop_s : float or None
         Time spent in the detector and in the whole loop iteration.
     link : LinkRecord or None
@@ -211,6 +231,7 @@ class FrameRecord:
 
     t_s: float
     frame_index: int
+    frame_timestamp_s: float | None = None
     found: bool
     x_offset_px: float | None = None
     box_size_px: float | None = None
@@ -221,7 +242,6 @@ class FrameRecord:
     command: str | None = None
     left_rate: float = 0.0
     right_rate: float = 0.0
-    frame_timestamp_s: float | None = None
     detect_s: float | None = None
     loop_s: float | None = None
     link: LinkRecord | None = None
@@ -373,102 +393,82 @@ class RunLogWriter:
 
 
 # --- reading -----------------------------------------------------------------------------------
+#
+# Each record's schema is its dataclass: a field without a default is required, and a
+# value's JSON type must match the field's type hint (a float field takes any JSON
+# number; a nested record's field takes an object, read into that record).
 
-_NUM = (int, float)
+
+@dataclass(frozen=True, slots=True)
+class _FieldRule:
+    name: str
+    types: tuple[type, ...]
+    required: bool
+    record: type | None  # a nested record class, read from a JSON object
 
 
-def _check_fields(
-    obj: dict[str, Any], cls: type, where: str, *, required: set[str], optional_types: dict[str, Any]
-) -> dict[str, Any]:
-    known = {f.name for f in fields(cls)}
-    missing = sorted(required - obj.keys())
+def _json_types(hint: Any) -> tuple[tuple[type, ...], type | None]:
+    """The JSON value types a type hint admits, and the nested record class if any."""
+    members = get_args(hint) if get_origin(hint) in (Union, UnionType) else (hint,)
+    out: list[type] = []
+    record: type | None = None
+    for m in members:
+        if m is type(None):
+            out.append(type(None))
+        elif is_dataclass(m):
+            assert isinstance(m, type)
+            out.append(dict)
+            record = m
+        elif m is float:
+            out.extend((int, float))  # JSON writes 1.0 as 1
+        else:
+            origin = get_origin(m)
+            out.append(origin if isinstance(origin, type) else m)
+    return tuple(dict.fromkeys(out)), record
+
+
+@cache
+def _rules(cls: type) -> tuple[_FieldRule, ...]:
+    hints = get_type_hints(cls)
+    rules = []
+    for f in fields(cls):
+        types, record = _json_types(hints[f.name])
+        if cls is TrueState and float in types:
+            # Non-finite truth values are written as null (strict JSON) and read back as NaN.
+            types = (*types, type(None))
+        required = f.default is MISSING and f.default_factory is MISSING
+        rules.append(_FieldRule(f.name, types, required, record))
+    return tuple(rules)
+
+
+def _type_names(types: tuple[type, ...]) -> str:
+    names = {int: "a number", float: "a number", type(None): "null", bool: "true/false", str: "a string"}
+    return " or ".join(dict.fromkeys(names.get(t, t.__name__) for t in types))
+
+
+def _check_fields(obj: dict[str, Any], cls: type, where: str) -> dict[str, Any]:
+    """``obj``'s fields checked against ``cls``'s and nested records built; the keyword arguments."""
+    rules = _rules(cls)
+    missing = [r.name for r in rules if r.required and r.name not in obj]
     if missing:
         raise RunLogError(f"{where}: {cls.__name__} record misses field(s) {', '.join(missing)}")
-    unknown = sorted(obj.keys() - known)
+    unknown = sorted(obj.keys() - {r.name for r in rules})
     if unknown:
         raise RunLogError(f"{where}: {cls.__name__} record has unknown field(s) {', '.join(unknown)}")
-    for name, types in optional_types.items():
-        if name in obj and not isinstance(obj[name], types):
-            raise RunLogError(
-                f"{where}: field {name!r} must be {_type_names(types)}, got {type(obj[name]).__name__}"
-            )
-        if name in obj and isinstance(obj[name], bool) and bool not in _as_tuple(types):
-            raise RunLogError(f"{where}: field {name!r} must be {_type_names(types)}, got bool")
-    return obj
-
-
-def _as_tuple(types: Any) -> tuple[type, ...]:
-    return types if isinstance(types, tuple) else (types,)
-
-
-def _type_names(types: Any) -> str:
-    names = {int: "a number", float: "a number", type(None): "null", bool: "true/false", str: "a string"}
-    return " or ".join(dict.fromkeys(names.get(t, t.__name__) for t in _as_tuple(types)))
-
-
-_OPT_NUM = (int, float, type(None))
-_OPT_INT = (int, type(None))
-_OPT_STR = (str, type(None))
-
-_HEADER_TYPES: dict[str, Any] = {
-    "controller": str,
-    "source": str,
-    "frame_width": int,
-    "frame_height": int,
-    "detector": str,
-    "detector_params": dict,
-    "rule_file": _OPT_STR,
-    "rule_sha256": _OPT_STR,
-    "mode": str,
-    "port": _OPT_STR,
-    "scenario": (dict, type(None)),
-    "start_time": str,
-    "fuzzytrack_version": str,
-    "extra": dict,
-}
-_FRAME_TYPES: dict[str, Any] = {
-    "t_s": _NUM,
-    "frame_index": int,
-    "found": bool,
-    "x_offset_px": _OPT_NUM,
-    "box_size_px": _OPT_NUM,
-    "cx_px": _OPT_NUM,
-    "cy_px": _OPT_NUM,
-    "radius_px": _OPT_NUM,
-    "bbox": (list, type(None)),
-    "command": _OPT_STR,
-    "left_rate": _NUM,
-    "right_rate": _NUM,
-    "frame_timestamp_s": _OPT_NUM,
-    "detect_s": _OPT_NUM,
-    "loop_s": _OPT_NUM,
-    "link": (dict, type(None)),
-    "truth": (dict, type(None)),
-}
-_LINK_TYPES: dict[str, Any] = {
-    "connected": bool,
-    "sent": int,
-    "acked": int,
-    "corrupt": int,
-    "lost": int,
-    "unsent": int,
-    "reconnects": int,
-    "acked_this_frame": bool,
-    "chip_command": _OPT_STR,
-    "chip_left_rate_q": _OPT_INT,
-    "chip_right_rate_q": _OPT_INT,
-    "chip_flags": _OPT_INT,
-}
-# Non-finite truth values are written as null (strict JSON) and read back as NaN.
-_TRUTH_TYPES: dict[str, Any] = {
-    "robot_x_m": _OPT_NUM,
-    "robot_y_m": _OPT_NUM,
-    "robot_heading_rad": _OPT_NUM,
-    "ball_x_m": _OPT_NUM,
-    "ball_y_m": _OPT_NUM,
-    "extra": dict,
-}
-_EVENT_TYPES: dict[str, Any] = {"t_s": _NUM, "event": str, "detail": str, "frame_index": _OPT_INT}
+    out = dict(obj)
+    for r in rules:
+        if r.name not in obj:
+            continue
+        value = obj[r.name]
+        # bool is an int in Python, not in the schema.
+        if not isinstance(value, r.types) or (isinstance(value, bool) and bool not in r.types):
+            got = "bool" if isinstance(value, bool) else type(value).__name__
+            raise RunLogError(f"{where}: field {r.name!r} must be {_type_names(r.types)}, got {got}")
+        if r.record is not None and value is not None:
+            out[r.name] = r.record(**_check_fields(obj[r.name], r.record, f"{where} ({r.name})"))
+        elif cls is TrueState and value is None:
+            out[r.name] = math.nan
+    return out
 
 
 def _parse_header(obj: dict[str, Any], where: str) -> RunHeader:
@@ -480,43 +480,17 @@ def _parse_header(obj: dict[str, Any], where: str) -> RunHeader:
             f"{where}: run log schema_version {version!r} is not supported (this reader: {SCHEMA_VERSION})"
         )
     body = {k: v for k, v in obj.items() if k not in ("type", "schema", "schema_version")}
-    _check_fields(
-        body,
-        RunHeader,
-        where,
-        required={"controller", "source", "frame_width", "frame_height", "detector"},
-        optional_types=_HEADER_TYPES,
-    )
-    return RunHeader(**body)
+    return RunHeader(**_check_fields(body, RunHeader, where))
 
 
 def _parse_frame(obj: dict[str, Any], where: str) -> FrameRecord:
     body = {k: v for k, v in obj.items() if k != "type"}
-    _check_fields(
-        body, FrameRecord, where, required={"t_s", "frame_index", "found"}, optional_types=_FRAME_TYPES
-    )
-    if body.get("link") is not None:
-        link = _check_fields(
-            body["link"], LinkRecord, f"{where} (link)", required={"connected"}, optional_types=_LINK_TYPES
-        )
-        body["link"] = LinkRecord(**link)
-    if body.get("truth") is not None:
-        truth = _check_fields(
-            body["truth"],
-            TrueState,
-            f"{where} (truth)",
-            required={"robot_x_m", "robot_y_m", "robot_heading_rad", "ball_x_m", "ball_y_m"},
-            optional_types=_TRUTH_TYPES,
-        )
-        clean: dict[str, Any] = {k: math.nan if v is None else v for k, v in truth.items()}
-        body["truth"] = TrueState(**clean)
-    return FrameRecord(**body)
+    return FrameRecord(**_check_fields(body, FrameRecord, where))
 
 
 def _parse_event(obj: dict[str, Any], where: str) -> EventRecord:
     body = {k: v for k, v in obj.items() if k != "type"}
-    _check_fields(body, EventRecord, where, required={"t_s", "event"}, optional_types=_EVENT_TYPES)
-    return EventRecord(**body)
+    return EventRecord(**_check_fields(body, EventRecord, where))
 
 
 def read_runlog(path: str | Path) -> RunLog:
@@ -590,39 +564,41 @@ def read_runlog(path: str | Path) -> RunLog:
     return RunLog(header=header, records=records, events=events, path=p, truncated=truncated)
 
 
-# Scalar FrameRecord fields as CSV columns: those before the bbox columns, then those after.
-_CSV_HEAD: Final = (
-    "t_s",
-    "frame_index",
-    "frame_timestamp_s",
-    "found",
-    "x_offset_px",
-    "box_size_px",
-    "cx_px",
-    "cy_px",
-    "radius_px",
-)
+# CSV columns follow FrameRecord's fields: the bbox as four columns, a nested record's
+# scalar fields under a prefix, free-form dicts (``extra``) left out.
 _CSV_BBOX: Final = ("bbox_x", "bbox_y", "bbox_w", "bbox_h")
-_CSV_TAIL: Final = ("command", "left_rate", "right_rate", "detect_s", "loop_s")
+_CSV_PREFIX: Final = {"link": "link_", "truth": "true_"}
 
+
+def _csv_layout() -> tuple[tuple[str, str | None, str], ...]:
+    """``(column, record field, nested field)`` per column; ``""`` for a top-level field."""
+    out: list[tuple[str, str | None, str]] = []
+    for r in _rules(FrameRecord):
+        if r.name == "bbox":
+            out.extend((col, None, "") for col in _CSV_BBOX)
+        elif r.record is not None:
+            prefix = _CSV_PREFIX[r.name]
+            out.extend((prefix + n.name, r.name, n.name) for n in _rules(r.record) if dict not in n.types)
+        else:
+            out.append((r.name, "", ""))
+    return tuple(out)
+
+
+_CSV_LAYOUT: Final = _csv_layout()
 #: Columns of :func:`to_csv`, in order.
-CSV_COLUMNS: Final[tuple[str, ...]] = (
-    *_CSV_HEAD,
-    *_CSV_BBOX,
-    *_CSV_TAIL,
-    *(f"link_{name}" for name in _LINK_TYPES),
-    *(f"true_{name}" for name in _TRUTH_TYPES if name != "extra"),
-)
+CSV_COLUMNS: Final[tuple[str, ...]] = tuple(col for col, _, _ in _CSV_LAYOUT)
 
 
 def _csv_row(rec: FrameRecord) -> dict[str, Any]:
-    row: dict[str, Any] = {name: getattr(rec, name) for name in (*_CSV_HEAD, *_CSV_TAIL)}
+    row: dict[str, Any] = {}
+    for col, outer, inner in _CSV_LAYOUT:
+        if outer == "":
+            row[col] = getattr(rec, col)
+        elif outer is not None:
+            sub = getattr(rec, outer)
+            row[col] = getattr(sub, inner) if sub is not None else None
     bbox = rec.bbox if rec.bbox is not None else [None] * 4
     row.update(zip(_CSV_BBOX, bbox, strict=True))
-    if rec.link is not None:
-        row.update({f"link_{k}": v for k, v in asdict(rec.link).items()})
-    if rec.truth is not None:
-        row.update({f"true_{k}": v for k, v in asdict(rec.truth).items() if k != "extra"})
     return row
 
 

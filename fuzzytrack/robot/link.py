@@ -23,11 +23,11 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, TextIO
 
 from fuzzytrack.robot.protocol import ReplyParser, StatusReply, expected_reply_key
-from fuzzytrack.runlog import LinkRecord
+from fuzzytrack.runlog import LinkRecord, LinkTotals
 
 __all__ = ["LinkCounters", "LinkError", "SerialLink"]
 
@@ -39,16 +39,14 @@ class LinkError(OSError):
     """The port could not be opened at all (bad URL, no such device) on the first try."""
 
 
-@dataclass(slots=True)
-class LinkCounters:
-    """Running totals of one link (see the module docstring for the definitions)."""
+@dataclass(slots=True, kw_only=True)
+class LinkCounters(LinkTotals):
+    """Running totals of one link (see the module docstring for the definitions).
 
-    sent: int = 0
-    acked: int = 0
-    corrupt: int = 0
-    lost: int = 0
-    unsent: int = 0
-    reconnects: int = 0
+    The logged totals (``sent`` ... ``reconnects``) are :class:`fuzzytrack.runlog.LinkTotals`;
+    these are the ones only the link keeps.
+    """
+
     disconnects: int = 0
     unmatched: int = 0
     garbage_bytes: int = 0
@@ -324,12 +322,7 @@ class SerialLink:
         r = self.last_reply
         return LinkRecord(
             connected=self.connected,
-            sent=c.sent,
-            acked=c.acked,
-            corrupt=c.corrupt,
-            lost=c.lost,
-            unsent=c.unsent,
-            reconnects=c.reconnects,
+            **{f.name: getattr(c, f.name) for f in fields(LinkTotals)},
             acked_this_frame=acked_this_frame,
             chip_command=r.command if r is not None else None,
             chip_left_rate_q=r.left_rate_q if r is not None else None,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -220,3 +221,79 @@ def test_writer_killed_mid_run_leaves_every_completed_line(tmp_path: Path) -> No
     cut = not data.endswith(b"\n")
     assert run.truncated == cut
     assert [w.category for w in caught] == ([TruncatedRunLogWarning] if cut else [])
+
+
+# A log written by the reader's predecessor (hand-written type tables; commit d48c135):
+# its key order (``frame_timestamp_s`` after the rates, ``connected`` first in the link)
+# differs from today's writer, which must not matter to the reader.
+OLD_LOG = """\
+{"type":"header","schema":"fuzzytrack.runlog","schema_version":1,"controller":"crisp","source":"sim","frame_width":640,"frame_height":480,"detector":"simulated","detector_params":{},"rule_file":null,"rule_sha256":null,"mode":"legacy","port":null,"scenario":null,"start_time":"2026-12-17T16:00:00.000+00:00","fuzzytrack_version":"0.1.0","extra":{}}
+{"type":"frame","t_s":0.0,"frame_index":0,"found":true,"x_offset_px":12.5,"box_size_px":60.0,"cx_px":null,"cy_px":null,"radius_px":null,"bbox":[1,2,3,4],"command":"F","left_rate":0.5,"right_rate":0.5,"frame_timestamp_s":0.04,"detect_s":null,"loop_s":null,"link":{"connected":true,"sent":1,"acked":1,"corrupt":0,"lost":0,"unsent":0,"reconnects":0,"acked_this_frame":true,"chip_command":"F","chip_left_rate_q":null,"chip_right_rate_q":null,"chip_flags":0},"truth":{"robot_x_m":0.0,"robot_y_m":0.0,"robot_heading_rad":null,"ball_x_m":1.0,"ball_y_m":2.0,"extra":{"v":1.0}}}
+{"type":"event","t_s":0.1,"event":"stop","detail":"end","frame_index":0}
+"""
+
+
+def test_reads_a_log_of_the_previous_writer(tmp_path: Path) -> None:
+    path = tmp_path / "old.jsonl"
+    path.write_text(OLD_LOG, encoding="utf-8")
+    run = read_runlog(path)
+    rec = run.records[0]
+    assert rec.frame_timestamp_s == 0.04 and rec.bbox == [1, 2, 3, 4]
+    assert rec.link == LinkRecord(
+        connected=True, sent=1, acked=1, acked_this_frame=True, chip_command="F", chip_flags=0
+    )
+    assert rec.truth is not None and math.isnan(rec.truth.robot_heading_rad) and rec.truth.extra == {"v": 1.0}
+    assert run.events[0].event == "stop"
+    # Written again and read back: the same records.
+    again = tmp_path / "again.jsonl"
+    with RunLogWriter(again, run.header) as log:
+        log.write(rec)
+    assert read_runlog(again).records[0] == rec
+
+
+def _all_fields() -> list[tuple[int, str | None, str]]:
+    """(line, nested record key or None, field) for every field of every record of a written log."""
+    out: list[tuple[int, str | None, str]] = []
+    out += [(0, None, f.name) for f in dataclasses.fields(RunHeader)]
+    out += [(1, None, f.name) for f in dataclasses.fields(FrameRecord)]
+    out += [(1, "link", f.name) for f in dataclasses.fields(LinkRecord)]
+    out += [(1, "truth", f.name) for f in dataclasses.fields(TrueState)]
+    out += [(2, None, f.name) for f in dataclasses.fields(EventRecord)]
+    return out
+
+
+@pytest.mark.parametrize(("line", "nested", "name"), _all_fields())
+def test_every_dataclass_field_is_type_checked(
+    tmp_path: Path, line: int, nested: str | None, name: str
+) -> None:
+    """A field of any record holding a value of a wrong JSON type is named in the error.
+
+    A JSON array fits no scalar field and an object fits none but dicts; ``True`` fits
+    only booleans. The reader's rules come from the dataclasses, so a field added to a
+    record is checked without another table to update.
+    """
+    lines = [json.loads(raw) for raw in OLD_LOG.splitlines()]
+    target = lines[line][nested] if nested is not None else lines[line]
+    value = target.get(name)
+    bad: object = "x" if isinstance(value, dict | list) else True if isinstance(value, str) else [value]
+    target[name] = bad
+    path = tmp_path / "bad.jsonl"
+    path.write_text("".join(json.dumps(obj) + "\n" for obj in lines), encoding="utf-8")
+    where = f":{line + 1}" + (f" \\({nested}\\)" if nested else "")
+    with pytest.raises(RunLogError, match=rf"{where}: field {name!r} must be"):
+        read_runlog(path)
+
+
+def test_csv_columns_follow_the_record_fields() -> None:
+    """Every scalar field of a frame record (nested ones prefixed) is a column, in field order."""
+    expected: list[str] = []
+    for f in dataclasses.fields(FrameRecord):
+        if f.name == "bbox":
+            expected += ["bbox_x", "bbox_y", "bbox_w", "bbox_h"]
+        elif f.name == "link":
+            expected += [f"link_{g.name}" for g in dataclasses.fields(LinkRecord)]
+        elif f.name == "truth":
+            expected += [f"true_{g.name}" for g in dataclasses.fields(TrueState) if g.name != "extra"]
+        else:
+            expected.append(f.name)
+    assert list(CSV_COLUMNS) == expected
