@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +21,7 @@ from codegen.fit import FitMethod
 from codegen.grid import parse_grid
 from codegen.source import default_rules_file
 from codegen.tables import RuleSource, TableSet, build_tables
-from fuzzy.controller import broadcast_inputs
+from fuzzy.controller import ControllerKind, decide_rates_array
 from fuzzy.decision import CommandRates, Decision, DecisionArray
 
 __all__ = ["DEFAULT_GRID", "FixedPointController", "tables_for"]
@@ -68,6 +69,7 @@ class FixedPointController:
     tables: TableSet
     rates: CommandRates = field(default_factory=CommandRates)
     name: str = "fuzzy-fixed"
+    kind: ClassVar[ControllerKind] = "rates"
 
     def __post_init__(self) -> None:
         q = self.tables.quant
@@ -126,10 +128,12 @@ class FixedPointController:
 
         ``command`` is ``"P"`` where no ball was found and ``""`` elsewhere.
         """
-        x, box, ok = broadcast_inputs(x_offset_px, box_size_px, found)
-        out = self.tables.evaluate(np.where(ok, x, 0.0), np.where(ok, box, 0.0))
-        sl, sr = self._search_rates()
-        left = np.where(ok, out["left_rate"], sl)
-        right = np.where(ok, out["right_rate"], sr)
-        command = np.where(ok, "", "P").astype("<U1")
-        return DecisionArray(command, np.asarray(left, dtype=float), np.asarray(right, dtype=float))
+        return decide_rates_array(
+            x_offset_px, box_size_px, found, rates=self._rates, search_rates=self._search_rates()
+        )
+
+    def _rates(
+        self, x: npt.NDArray[np.float64], box: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        out = self.tables.evaluate(x, box)
+        return out["left_rate"], out["right_rate"]

@@ -24,11 +24,12 @@ fuzzytrack's documented defaults.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
-from fuzzy.controller import broadcast_inputs
+from fuzzy.controller import ControllerKind, broadcast_inputs
 from fuzzy.decision import Command, CommandRates, Decision, DecisionArray
 
 __all__ = ["CrispController"]
@@ -61,6 +62,7 @@ class CrispController:
     frame_width: int = 640
     rates: CommandRates = field(default_factory=CommandRates)
     name: str = "crisp"
+    kind: ClassVar[ControllerKind] = "letters"
 
     def __post_init__(self) -> None:
         if not (0 <= self.min_box_px <= self.stop_min_px <= self.stop_max_px):

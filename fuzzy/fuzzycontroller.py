@@ -29,11 +29,12 @@ Where this differs from the crisp baseline on purpose (the default rule base,
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
-from fuzzy.controller import broadcast_inputs
+from fuzzy.controller import ControllerKind, decide_rates_array
 from fuzzy.decision import CommandRates, Decision, DecisionArray
 from fuzzy.io import default_rules_path, load
 from fuzzy.system import FuzzySystem
@@ -64,6 +65,7 @@ class FuzzyController:
     """
 
     name: str = "fuzzy"
+    kind: ClassVar[ControllerKind] = "rates"
 
     def __init__(
         self, system: FuzzySystem | None = None, *, search_rates: tuple[float, float] | None = None
@@ -126,12 +128,13 @@ class FuzzyController:
         found: npt.ArrayLike = True,
     ) -> DecisionArray:
         """Vectorised :meth:`decide` over broadcast arrays; ``command`` ``'P'`` where no ball, else ``''``."""
-        x, box, ok = broadcast_inputs(x_offset_px, box_size_px, found)
-        xs = np.where(ok, x, 0.0)
-        bs = np.where(ok, box, 0.0)
-        self._check(xs, bs)
-        out = self.system.evaluate(x_offset_px=xs, box_size_px=bs)
-        left = np.where(ok, np.clip(out["left_rate"], -1.0, 1.0), self.search_rates[0])
-        right = np.where(ok, np.clip(out["right_rate"], -1.0, 1.0), self.search_rates[1])
-        command = np.where(ok, "", "P").astype("<U1")
-        return DecisionArray(command, np.asarray(left, dtype=np.float64), np.asarray(right, dtype=np.float64))
+        return decide_rates_array(
+            x_offset_px, box_size_px, found, rates=self._rates, search_rates=self.search_rates
+        )
+
+    def _rates(
+        self, x: npt.NDArray[np.float64], box: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        self._check(x, box)
+        out = self.system.evaluate(x_offset_px=x, box_size_px=box)
+        return np.clip(out["left_rate"], -1.0, 1.0), np.clip(out["right_rate"], -1.0, 1.0)

@@ -50,7 +50,7 @@ import control as ct
 import numpy as np
 import numpy.typing as npt
 
-from fuzzy.controller import Controller
+from fuzzy.controller import Controller, ControllerKind
 from fuzzy.crisp import CrispController
 from fuzzy.decision import CommandRates, Decision, DecisionArray
 from fuzzytrack.sim.run import SimConfig, SimRun, simulate
@@ -212,6 +212,11 @@ class YawOnly:
     def name(self) -> str:
         """The wrapped controller's name."""
         return str(self.inner.name)
+
+    @property
+    def kind(self) -> ControllerKind:
+        """The wrapped controller's kind."""
+        return self.inner.kind
 
     def decide(self, x_offset_px: float, box_size_px: float, found: bool) -> Decision:
         """The inner decision with its drive part removed."""

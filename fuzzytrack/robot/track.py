@@ -285,7 +285,7 @@ def run_track(
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     wait_s = min(ack_wait_s if ack_wait_s is not None else frame_period_s, frame_period_s)
-    fuzzy_on_chip = controller.name != "crisp"
+    fuzzy_on_chip = controller.kind != "letters"
     t_start = clock()
     iterator: Iterator[FrameLike] = iter(frames)
     writer: RunLogWriter | None = None
