@@ -22,6 +22,10 @@ and outputs ``y1..yN``::
 The last two are wrappers, left out with ``-DFIS_EVAL_Q_ONLY``.  For the ball controller
 the second is
 ``void fis_eval(int8_t x_offset_q, uint8_t box_size_q, int8_t *left_rate_q, int8_t *right_rate_q);``.
+
+A little over 600 lines, kept as one module on purpose: it is one concept (the C text of
+one table set), and its helpers only make sense read next to the ``emit_c`` that strings
+them together (the two interpolation variants share the banner, tables and entry points).
 """
 
 from __future__ import annotations

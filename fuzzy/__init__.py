@@ -13,11 +13,13 @@ ball-following rule base is ``default_rules_path()``; :class:`FuzzyController` d
 the robot with it.  Modules: ``terms`` (membership functions), ``norms``, ``defuzz``,
 ``model`` (variables, terms of variables, rules, rule blocks), ``system``
 (:class:`FuzzySystem`), ``engine`` (the compiled evaluation plan), ``io``/``io_fis``/``io_fcl``/``io_fll``,
-``errors``, ``fuzzycontroller``, ``skfuzzy_bridge``, ``plotting`` (matplotlib Figures
+``errors``, ``decision`` (Decision, command letters and their :class:`CommandRates`),
+``controller`` (the protocol, its ``kind``, shared helpers), ``crisp``, ``fuzzycontroller``,
+``version``, ``skfuzzy_bridge``, ``plotting`` (matplotlib Figures
 of rule bases and the crisp map; imported on its own, so ``import fuzzy`` stays light).
 """
 
-from fuzzy.controller import Controller
+from fuzzy.controller import Controller, ControllerKind
 from fuzzy.crisp import CrispController
 from fuzzy.decision import COMMANDS, Command, CommandRates, Decision, DecisionArray
 from fuzzy.defuzz import Defuzzifier
@@ -44,6 +46,7 @@ __all__ = [
     "Conclusion",
     "Connective",
     "Controller",
+    "ControllerKind",
     "Conversion",
     "CrispController",
     "Decision",
