@@ -45,10 +45,13 @@ def tables_for(
     rules: str | Path | None = None, *, grid: str = DEFAULT_GRID, method: FitMethod = "minimax"
 ) -> TableSet:
     """The tables ``fuzzytrack codegen`` generates for a rule file (default rule base when None), cached."""
-    path = Path(rules) if rules is not None else default_rules_file()
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no such rule file")
-    return _cached_tables(str(path.resolve()), RuleSource.of_file(path).sha256, grid, method)
+    from fuzzy.io import split_spec
+
+    file, name = split_spec(rules if rules is not None else default_rules_file())
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: no such rule file")
+    spec = str(file.resolve()) + (f":{name}" if name is not None else "")
+    return _cached_tables(spec, RuleSource.of_file(spec).sha256, grid, method)
 
 
 @dataclass(frozen=True)

@@ -108,7 +108,7 @@ def variables(vars_: Sequence[Any], what: str) -> list[tuple[str, tuple[float, f
 
 
 def load_rules(path: str | Path) -> RuleBase:
-    """Load a rule file with ``fuzzy.load`` (format from the extension).
+    """Load a rule file (or ``FILE.py:NAME``) with ``fuzzy.load`` (format from the extension).
 
     Raises
     ------
@@ -117,13 +117,15 @@ def load_rules(path: str | Path) -> RuleBase:
     ValueError
         The fuzzy package has no loader, or the file is malformed (fuzzy's own message).
     """
-    p = Path(path)
+    from fuzzy.io import split_spec
+
+    p = split_spec(path)[0]  # FILE.py:NAME names a Python file (fuzzy.io.load runs it)
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such rule file")
     loader = _fuzzy_attr("load")
     if loader is None:
         raise ValueError(f"{p}: this fuzzy package has no rule-file loader (fuzzy.load)")
-    system: RuleBase = loader(p)
+    system: RuleBase = loader(path)
     return system
 
 

@@ -37,12 +37,21 @@ class RuleSource:
 
     @classmethod
     def of_file(cls, path: str | Path) -> RuleSource:
-        """Name the file relative to the checkout when it is inside it (stable banners)."""
-        p = Path(path).resolve()
+        """Name the file relative to the checkout when it is inside it (stable banners).
+
+        ``FILE.py:NAME`` (a rule base built in Python) hashes the Python file and keeps
+        ``:NAME`` in the name.
+        """
+        from fuzzy.io import split_spec
+
+        file, name = split_spec(path)
+        p = file.resolve()
         try:
             shown = p.relative_to(REPO_ROOT).as_posix()
         except ValueError:
-            shown = Path(path).as_posix()
+            shown = file.as_posix()
+        if name is not None:
+            shown += f":{name}"
         return cls(shown, hashlib.sha256(p.read_bytes()).hexdigest())
 
 

@@ -7,6 +7,12 @@ suffix     format                        read / write  output sampling (integral
 ``.fcl``   IEC 61131-7 Fuzzy Control     yes / yes     fuzzylite midpoints, resolution 100
 ``.fll``   fuzzylite FuzzyLite Language  yes / yes     fuzzylite midpoints, the file's resolution
 =========  ============================  ============  =====================================
+
+``FILE.py:NAME`` (:func:`split_spec`) names a rule base written in Python: :func:`load`
+*runs* the file (as a script, ``__name__`` not ``"__main__"``) and takes its global
+``NAME``, a scikit-fuzzy ``ControlSystem`` (converted by :func:`fuzzy.from_skfuzzy`) or a
+:class:`FuzzySystem`.  Every command that takes a rule file takes this spec through
+:func:`load`.
 """
 
 from __future__ import annotations
@@ -22,7 +28,17 @@ from fuzzy.errors import RuleFileError
 from fuzzy.io_base import read_rule_text, write_rule_text
 from fuzzy.system import FuzzySystem
 
-__all__ = ["FORMATS", "Conversion", "convert", "default_rules_path", "dumps", "load", "loads", "save"]
+__all__ = [
+    "FORMATS",
+    "Conversion",
+    "convert",
+    "default_rules_path",
+    "dumps",
+    "load",
+    "loads",
+    "save",
+    "split_spec",
+]
 
 #: Suffixes :func:`load` and :func:`save` understand.
 FORMATS: Final[tuple[str, ...]] = (".fis", ".fcl", ".fll")
@@ -70,15 +86,42 @@ def loads(text: str, fmt: str, *, file: str | Path = "<string>") -> FuzzySystem:
     return readers[key](text, file)
 
 
+def split_spec(spec: str | Path) -> tuple[Path, str | None]:
+    """The file of a rule spec and the Python global it names.
+
+    ``"rules.fis"`` gives ``(Path("rules.fis"), None)``; ``"model.py:NAME"`` gives
+    ``(Path("model.py"), "NAME")`` (``NAME`` a Python identifier).
+    """
+    text = str(spec)
+    file, sep, name = text.rpartition(":")
+    if sep and file.lower().endswith(".py") and name.isidentifier():
+        return Path(file), name
+    return Path(spec), None
+
+
 def load(path: str | Path) -> FuzzySystem:
-    """Read a rule file; ``.fis``, ``.fcl`` or ``.fll`` by its extension.
+    """Read a rule file (``.fis``, ``.fcl`` or ``.fll`` by its extension) or ``FILE.py:NAME``.
+
+    ``FILE.py:NAME`` runs the Python file (module docstring).
 
     Raises
     ------
     fuzzy.errors.RuleFileError
         For an unknown extension, an unreadable file or malformed content, naming the
-        file, the line and what was expected.
+        file, the line and what was expected; for a Python file that raises, lacks
+        ``NAME`` or whose ``NAME`` cannot be converted.
     """
+    file, name = split_spec(path)
+    if name is not None:
+        from fuzzy.skfuzzy_import import load_python
+
+        return load_python(file, name)
+    if Path(path).suffix.lower() == ".py":
+        raise RuleFileError(
+            "a Python rule base is named FILE.py:NAME, NAME the global holding its ControlSystem",
+            file=path,
+            expected="FILE.py:NAME",
+        )
     readers = _readers()
     suffix = _suffix(path, dict(readers))
     text, p = read_rule_text(path)

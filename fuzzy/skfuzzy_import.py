@@ -40,15 +40,21 @@ connective.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import runpy
+import sys
+import traceback
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
 
 from fuzzy.defuzz import INTEGRAL_METHODS, Defuzzifier
+from fuzzy.errors import RuleFileError
 from fuzzy.model import (
     Conclusion,
     Connective,
@@ -63,7 +69,7 @@ from fuzzy.norms import SNORMS, TNORMS
 from fuzzy.system import FuzzySystem
 from fuzzy.terms import Term
 
-__all__ = ["SHAPES", "SHAPE_TOL", "ShapeWarning", "from_skfuzzy", "recognise_term"]
+__all__ = ["SHAPES", "SHAPE_TOL", "ShapeWarning", "from_skfuzzy", "load_python", "recognise_term"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -83,6 +89,9 @@ _PROBE = np.array([0.0, 0.1, 0.25, 0.3, 0.5, 0.7, 0.9, 1.0])
 
 class ShapeWarning(UserWarning):
     """A term kept as a piecewise-linear (``discrete``) term: no recognised shape fits."""
+
+    #: The CLI prints warnings of this category as one line.
+    one_line = True
 
 
 def _fits(term: Term, x: FloatArray, m: FloatArray) -> bool:
@@ -432,3 +441,63 @@ def _expression(node: Any, conj: str, disj: str, where: str, *, negate: bool) ->
         else:
             flat.append(p)
     return Connective(op, tuple(flat))
+
+
+def load_python(path: str | Path, name: str) -> FuzzySystem:
+    """Run the Python file ``path`` and convert its global ``name`` (``FILE.py:NAME``).
+
+    The file runs as a script would (its folder first on ``sys.path``, ``__name__`` set to
+    ``"__fuzzytrack_rules__"`` so that an ``if __name__ == "__main__":`` block does not
+    run): only run files you trust.  ``name`` may hold a scikit-fuzzy ``ControlSystem``
+    (converted by :func:`from_skfuzzy`, the system named ``name``) or a
+    :class:`~fuzzy.FuzzySystem`.
+
+    Raises
+    ------
+    fuzzy.errors.RuleFileError
+        One line naming the file (and line) when it is missing, raises while running,
+        has no global ``name``, or ``name`` cannot be converted.
+    """
+    p = Path(path)
+    spec = f"{p}:{name}"
+    if not p.is_file():
+        raise RuleFileError("no such Python file", file=p)
+    folder = str(p.resolve().parent)
+    sys.path.insert(0, folder)
+    try:
+        namespace = runpy.run_path(str(p), run_name="__fuzzytrack_rules__")
+    except SyntaxError as exc:
+        raise RuleFileError(f"invalid Python: {exc.msg}", file=p, line=exc.lineno) from None
+    except (Exception, SystemExit) as exc:  # the user's code: report any failure in one line
+        here = str(p.resolve())
+        lines = [f.lineno for f in traceback.extract_tb(exc.__traceback__) if f.filename == here]
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        detail = f"{type(exc).__name__}: {first}" if first else type(exc).__name__
+        raise RuleFileError(
+            f"running it raised {detail}", file=p, line=lines[-1] if lines else None
+        ) from None
+    finally:
+        if folder in sys.path:
+            sys.path.remove(folder)
+    if name not in namespace:
+        found = sorted(k for k, v in namespace.items() if not k.startswith("_") and _is_rule_base(v))
+        hint = f"; it defines {', '.join(found)}" if found else "; it defines no ControlSystem"
+        raise RuleFileError(f"defines no {name!r}{hint}", file=p, expected=spec)
+    obj = namespace[name]
+    if isinstance(obj, FuzzySystem):
+        return obj if obj.source else dataclasses.replace(obj, source=spec)
+    if not _is_rule_base(obj):
+        raise RuleFileError(
+            f"{name} is a {type(obj).__name__}, expected a skfuzzy.control.ControlSystem", file=p
+        )
+    try:
+        system = from_skfuzzy(obj, name=name)
+    except ValueError as exc:
+        raise RuleFileError(f"{name}: {exc}", file=p) from None
+    return dataclasses.replace(system, source=spec)
+
+
+def _is_rule_base(obj: object) -> bool:
+    from skfuzzy import control as ctrl
+
+    return isinstance(obj, (ctrl.ControlSystem, FuzzySystem))

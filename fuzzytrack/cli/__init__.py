@@ -12,8 +12,9 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
-from typing import NoReturn
+from typing import Any, NoReturn
 
 __all__ = ["CliError", "main"]
 
@@ -71,12 +72,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _note_printer(command: str, fallback: Any) -> Any:
+    """``warnings.showwarning`` printing warnings of a ``one_line`` category as one line."""
+
+    def show(message: Any, category: Any, *args: Any, **kwargs: Any) -> None:
+        if getattr(category, "one_line", False):
+            print(f"fuzzytrack {command}: warning: {message}", file=sys.stderr)
+        else:
+            fallback(message, category, *args, **kwargs)
+
+    return show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        code: int = args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _note_printer(args.command, warnings.showwarning)
+            code: int = args.func(args)
     except CliError as exc:
         print(f"fuzzytrack {args.command}: error: {exc}", file=sys.stderr)
         return exc.code

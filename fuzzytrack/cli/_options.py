@@ -13,7 +13,14 @@ from pathlib import Path
 
 from vision.registry import DETECTOR_NAMES as DETECTOR_CHOICES
 
-__all__ = ["DETECTOR_CHOICES", "HelpFormatter", "check_out_dir", "check_out_file"]
+__all__ = ["DETECTOR_CHOICES", "RULES_HELP", "HelpFormatter", "check_out_dir", "check_out_file"]
+
+#: What every rule-base argument accepts: ``fuzzy.load`` reads all of it (``FILE.py:NAME``
+#: runs the Python file and converts its ControlSystem ``NAME``; see :mod:`fuzzy.io`).
+RULES_HELP = (
+    "rule file (.fis/.fcl/.fll) or model.py:NAME, a Python file that builds a scikit-fuzzy "
+    "ControlSystem as NAME (the file is run)"
+)
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from fuzzytrack.cli._options import RULES_HELP
+
 
 def register(sub: Any) -> None:
     """Add the ``codegen`` subcommand."""
@@ -21,7 +23,7 @@ def register(sub: Any) -> None:
         "rules",
         metavar="RULES",
         nargs="?",
-        help="rule file (.fis/.fcl/.fll); default: the packaged rule base",
+        help=f"{RULES_HELP}; default: the packaged rule base",
     )
     size = p.add_mutually_exclusive_group()
     size.add_argument(

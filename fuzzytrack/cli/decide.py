@@ -6,6 +6,8 @@ import argparse
 import json
 from typing import Any
 
+from fuzzytrack.cli._options import RULES_HELP
+
 
 def register(sub: Any) -> None:
     """Add the ``decide`` subcommand."""
@@ -30,7 +32,7 @@ def register(sub: Any) -> None:
         help="box_size_px: width of the ball's bounding box (px)",
     )
     p.add_argument("--no-ball", action="store_true", help="no ball in view (search)")
-    p.add_argument("--rules", metavar="FILE", help="rule file for --controller fuzzy")
+    p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy")
     p.set_defaults(func=run)
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from fuzzytrack.cli._options import RULES_HELP
+
 __all__ = ["DEFAULT_CONTROLLERS", "register", "run"]
 
 #: Controllers the demo runs when they are available (``fuzzy-fixed``: the codegen fixed-point model).
@@ -46,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     p.add_argument(
         "--rules",
         metavar="FILE",
-        help="rule file for fuzzy and fuzzy-fixed (default: the packaged rule base)",
+        help=f"{RULES_HELP}, for fuzzy and fuzzy-fixed (default: the packaged rule base)",
     )
     p.add_argument("--no-vision", action="store_true", help="skip the vision-in-the-loop scenarios")
     p.add_argument("--no-analysis", action="store_true", help="skip the describing-function analysis")

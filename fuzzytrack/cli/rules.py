@@ -82,10 +82,12 @@ def register(sub: Any) -> None:
 
     convert = actions.add_parser(
         "convert",
-        help="convert between .fis, .fcl and .fll (the extensions pick the formats)",
+        help="convert between .fis, .fcl and .fll, or from scikit-fuzzy Python (model.py:NAME)",
         description="Read SOURCE and write DEST in the format of its extension, adopting that format's "
         "conventions (output sampling, no-rule value, rule triggering); each change of meaning "
-        "is listed on stderr.",
+        "is listed on stderr. SOURCE may be model.py:NAME, a Python file that builds a scikit-fuzzy "
+        "ControlSystem as the global NAME: the file is run (only convert files you trust).",
+        epilog="example: fuzzytrack rules convert tipper.py:tipping_ctrl tipper.fis",
     )
     convert.add_argument("source", metavar="SOURCE")
     convert.add_argument("dest", metavar="DEST")
@@ -241,7 +243,7 @@ def _convert(args: argparse.Namespace) -> int:
     from fuzzy import load, save
     from fuzzy.io import convert
 
-    src, dest = Path(args.source), Path(args.dest)
+    src, dest = args.source, Path(args.dest)
     system = load(src)
     conversion = convert(system, dest.suffix)
     save(conversion.system, dest)

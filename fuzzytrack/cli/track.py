@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fuzzytrack.cli._options import DETECTOR_CHOICES
+from fuzzytrack.cli._options import DETECTOR_CHOICES, RULES_HELP
 
 
 def register(sub: Any) -> None:
@@ -29,7 +29,7 @@ def register(sub: Any) -> None:
         "'virtual' starts the host virtual robot in-process; 'none' runs without a robot",
     )
     p.add_argument("--controller", choices=("crisp", "fuzzy"), default="crisp")
-    p.add_argument("--rules", metavar="FILE", help="rule file for --controller fuzzy")
+    p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy")
     p.add_argument("--on-chip", action="store_true", help="send measurement frames; the PIC decides")
     p.add_argument("--log", required=True, metavar="FILE", help="run log to write (JSON Lines)")
     p.add_argument("--display", action="store_true", help="show the frames with the detection (needs a GUI)")
