@@ -1,7 +1,8 @@
 """The inference engine: paths that must agree, broadcasting, weights, NOT, hedges,
 chained outputs and the no-rule-fired policies.
 
-Expected values are worked out by hand from the definitions in fuzzy/system.py (Mamdani
+Expected values are worked out by hand from the definitions in fuzzy/system.py and
+fuzzy/engine.py (Mamdani
 inference with the centroid over the output samples; Takagi-Sugeno weighted average).
 """
 
@@ -28,6 +29,7 @@ from fuzzy import (
     default_rules_path,
     load,
 )
+from fuzzy.engine import hedge
 from tests.tolerances import FUZZY_EXACT_TOL, FUZZY_PATHS_TOL
 
 
@@ -239,17 +241,12 @@ def test_chained_output_in_antecedent() -> None:
     assert float(s.evaluate(x=0.4)["q"]) == pytest.approx(0.5 * 0.16)
 
 
-def test_model_validation() -> None:
+def test_system_validation() -> None:
+    # The checks across variables and rules (fuzzy/system.py); a class's own: test_model.py.
     x = InputVariable("x", (0, 1), (Term("a", "ramp", (0, 1)),))
     y = OutputVariable("y", (0, 1), (Term("c", "trimf", (0, 0.5, 1)),))
     with pytest.raises(ValueError, match="has no term 'b'"):
         FuzzySystem("v", (x,), (y,), (RuleBlock((Rule(Proposition("x", "b"), (Conclusion("y", "c"),)),)),))
-    with pytest.raises(ValueError, match="range"):
-        InputVariable("x", (1, 0), ())
-    with pytest.raises(ValueError, match="weighted"):
-        OutputVariable("y", (0, 1), (Term("c", "constant", (1,)),))
-    with pytest.raises(ValueError, match="aggregation"):
-        OutputVariable("y", (0, 1), (), aggregation="avg")
     with pytest.raises(ValueError, match="used twice"):
         FuzzySystem("v", (x, x), (y,), ())
 
@@ -264,3 +261,13 @@ def test_input_lock_range_clips_without_touching_the_callers_array() -> None:
     np.testing.assert_allclose(s.evaluate(x=values)["y"], [5.0, 10.0])
     assert values[1] == 3.0
     assert float(s.evaluate(x=3.0)["y"]) == 10.0
+
+
+def test_hedges() -> None:
+    x = np.array([0.25, 0.81])
+    np.testing.assert_allclose(hedge("not", x), [0.75, 0.19])
+    np.testing.assert_allclose(hedge("very", x), [0.0625, 0.6561])
+    np.testing.assert_allclose(hedge("somewhat", x), [0.5, 0.9])
+    np.testing.assert_allclose(hedge("extremely", x), [2 * 0.0625, 1 - 2 * 0.19**2])
+    np.testing.assert_allclose(hedge("seldom", x), [np.sqrt(0.125), 1 - np.sqrt(0.19 / 2)])
+    np.testing.assert_allclose(hedge("any", x), [1.0, 1.0])

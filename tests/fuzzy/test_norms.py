@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fuzzy.engine import hedge
 from fuzzy.norms import SNORMS, TNORMS, snorm, tnorm
 from tests.tolerances import FUZZY_EXACT_TOL
 
@@ -62,13 +61,3 @@ def test_norms_cover_tables_and_vectorise() -> None:
     assert tnorm("prod")(a, b).shape == (2, 3)
     with pytest.raises(ValueError, match="unknown T-norm"):
         tnorm("max")
-
-
-def test_hedges() -> None:
-    x = np.array([0.25, 0.81])
-    np.testing.assert_allclose(hedge("not", x), [0.75, 0.19])
-    np.testing.assert_allclose(hedge("very", x), [0.0625, 0.6561])
-    np.testing.assert_allclose(hedge("somewhat", x), [0.5, 0.9])
-    np.testing.assert_allclose(hedge("extremely", x), [2 * 0.0625, 1 - 2 * 0.19**2])
-    np.testing.assert_allclose(hedge("seldom", x), [np.sqrt(0.125), 1 - np.sqrt(0.19 / 2)])
-    np.testing.assert_allclose(hedge("any", x), [1.0, 1.0])
