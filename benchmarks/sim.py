@@ -33,9 +33,7 @@ def _controllers() -> list[Controller]:
     except (ImportError, ValueError) as exc:
         print(f"(fuzzy not available: {exc})")
     try:
-        from codegen.controller import FixedPointController
-
-        out.append(FixedPointController.from_rules())
+        out.append(make_controller("fuzzy-fixed"))
     except (ImportError, ValueError, OSError) as exc:
         print(f"(fuzzy-fixed not available: {exc})")
     return out

@@ -7,6 +7,7 @@ import json
 from typing import Any
 
 from fuzzytrack.cli._options import RULES_HELP
+from fuzzytrack.robot.controllers import CONTROLLER_NAMES
 
 
 def register(sub: Any) -> None:
@@ -16,7 +17,7 @@ def register(sub: Any) -> None:
         help="decide one command for one ball measurement (JSON on stdout)",
         description="Print the controller's decision for one measurement as one JSON object.",
     )
-    p.add_argument("--controller", choices=("crisp", "fuzzy"), default="crisp")
+    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="crisp")
     p.add_argument(
         "--x-offset",
         type=float,
@@ -32,16 +33,18 @@ def register(sub: Any) -> None:
         help="box_size_px: width of the ball's bounding box (px)",
     )
     p.add_argument("--no-ball", action="store_true", help="no ball in view (search)")
-    p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy")
+    p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy or fuzzy-fixed")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack decide``."""
-    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.robot.controllers import controller_spec, make_controller
 
-    if args.rules is not None and args.controller != "fuzzy":
-        raise ValueError("--rules applies only to --controller fuzzy")
+    if args.rules is not None and not controller_spec(args.controller).uses_rules:
+        raise ValueError(
+            f"--rules applies only to controllers built from rules, not --controller {args.controller}"
+        )
     controller = make_controller(args.controller, rules=args.rules)
     decision = controller.decide(args.x_offset, args.box_size, not args.no_ball)
     out: dict[str, Any] = {

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
 
 from fuzzytrack.cli._options import RULES_HELP
 
@@ -56,23 +55,6 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     p.set_defaults(func=run)
 
 
-def _make(factory: Any, name: str, rules: str | None) -> Any:
-    """``fuzzytrack.robot.controllers.make_controller``, or the codegen model (``fuzzy-fixed``)."""
-    if name == "crisp" or rules is None:
-        try:
-            return factory(name)
-        except ValueError:
-            if name != "fuzzy-fixed":
-                raise
-    elif name == "fuzzy":
-        return factory(name, rules=rules)
-    if name != "fuzzy-fixed":
-        raise ValueError(f"unknown controller {name!r}; expected crisp, fuzzy or fuzzy-fixed")
-    from codegen.controller import FixedPointController
-
-    return FixedPointController.from_rules(rules)
-
-
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack demo``."""
     import sys
@@ -97,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     controllers = []
     for name in wanted:
         try:
-            controllers.append(_make(make_controller, name, args.rules))
+            controllers.append(make_controller(name, rules=args.rules))
         except (ImportError, ValueError) as exc:
             if args.controller:
                 raise ValueError(f"controller {name!r} is not available: {exc}") from None

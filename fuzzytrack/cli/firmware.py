@@ -6,7 +6,9 @@ import argparse
 import json
 from typing import Any
 
-TARGET_CHOICES = ("16f877a", "18f4550")
+from fuzzytrack.pic.toolchain import TARGETS
+
+TARGET_CHOICES = tuple(TARGETS)
 
 
 def register(sub: Any) -> None:

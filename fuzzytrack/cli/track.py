@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from fuzzytrack.cli._options import DETECTOR_CHOICES, RULES_HELP
+from fuzzytrack.robot.controllers import CONTROLLER_NAMES
 
 
 def register(sub: Any) -> None:
@@ -28,8 +29,8 @@ def register(sub: Any) -> None:
         help="pyserial URL or device (/dev/ttyUSB0, a pty path, loop://); "
         "'virtual' starts the host virtual robot in-process; 'none' runs without a robot",
     )
-    p.add_argument("--controller", choices=("crisp", "fuzzy"), default="crisp")
-    p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy")
+    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="crisp")
+    p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy or fuzzy-fixed")
     p.add_argument("--on-chip", action="store_true", help="send measurement frames; the PIC decides")
     p.add_argument("--log", required=True, metavar="FILE", help="run log to write (JSON Lines)")
     p.add_argument("--display", action="store_true", help="show the frames with the detection (needs a GUI)")
@@ -107,14 +108,16 @@ def run(args: argparse.Namespace) -> int:
 
     from fuzzytrack.cli import CliError
     from fuzzytrack.robot.backends.host import HostFirmware
-    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.robot.controllers import controller_spec, make_controller
     from fuzzytrack.robot.link import SerialLink
     from fuzzytrack.robot.track import default_mode, run_track
     from fuzzytrack.robot.virtual import VirtualRobot
     from vision.sources import open_source
 
-    if args.rules is not None and args.controller != "fuzzy":
-        raise CliError("--rules applies only to --controller fuzzy")
+    if args.rules is not None and not controller_spec(args.controller).uses_rules:
+        raise CliError(
+            f"--rules applies only to controllers built from rules, not --controller {args.controller}"
+        )
     if args.frame_period_ms <= 0:
         raise CliError(f"--frame-period-ms must be positive, got {args.frame_period_ms}")
     if args.ack_wait_ms is not None and args.ack_wait_ms < 0:
@@ -124,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     detector = _make_detector(args.detector, args.ball_model)
     source = open_source(args.source)
     display = _opencv_display() if args.display else None
-    mode = default_mode(args.controller, on_chip=args.on_chip)
+    mode = default_mode(controller.kind, on_chip=args.on_chip)
     Path(args.log).parent.mkdir(parents=True, exist_ok=True)
 
     robot: VirtualRobot | None = None

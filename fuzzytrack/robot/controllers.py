@@ -1,15 +1,99 @@
-"""Build a controller by its command-line name."""
+"""The controller registry: every controller the application can build, by name.
+
+One entry per controller (:class:`ControllerSpec`: name -> factory), registered here
+with :func:`register_controller`; every command that takes ``--controller`` (track,
+decide, compare, demo) and the benchmarks build controllers through
+:func:`make_controller`.  The built-in entries:
+
+* ``crisp``: the paper's threshold rule (:class:`fuzzy.crisp.CrispController`);
+* ``fuzzy``: the fuzzy inference system (:class:`fuzzy.fuzzycontroller.FuzzyController`);
+* ``fuzzy-fixed``: the codegen fixed-point model of the PIC tables
+  (:class:`codegen.controller.FixedPointController`).
+
+Factories import their controller lazily, so importing the registry (for the CLI's
+``--controller`` choices) loads neither numpy nor scikit-fuzzy.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from fuzzy.controller import Controller
+if TYPE_CHECKING:
+    from fuzzy.controller import Controller
 
-__all__ = ["CONTROLLER_NAMES", "make_controller"]
+__all__ = [
+    "CONTROLLER_NAMES",
+    "ControllerSpec",
+    "controller_names",
+    "controller_spec",
+    "make_controller",
+    "register_controller",
+]
 
-#: Names accepted by ``--controller``.
-CONTROLLER_NAMES: tuple[str, ...] = ("crisp", "fuzzy")
+
+@dataclass(frozen=True, slots=True)
+class ControllerSpec:
+    """One registered controller.
+
+    Parameters
+    ----------
+    name : str
+        The ``--controller`` value and the controller's ``name`` in logs.
+    factory : callable
+        ``factory(rules)`` builds the controller; ``rules`` is a rule file, a
+        ``FILE.py:NAME`` spec (:func:`fuzzy.load`) or None (the packaged default rule base).
+    uses_rules : bool
+        Whether the controller is built from a rule file (``--rules`` applies).
+    summary : str
+        One line for help texts.
+    """
+
+    name: str
+    factory: Callable[[str | Path | None], Controller]
+    uses_rules: bool
+    summary: str
+
+
+_REGISTRY: dict[str, ControllerSpec] = {}
+
+
+def register_controller(
+    name: str, factory: Callable[[str | Path | None], Controller], *, uses_rules: bool, summary: str
+) -> ControllerSpec:
+    """Add a controller to the registry.
+
+    Raises
+    ------
+    ValueError
+        ``name`` is already registered.
+    """
+    if name in _REGISTRY:
+        raise ValueError(f"controller {name!r} is already registered")
+    spec = ControllerSpec(name=name, factory=factory, uses_rules=uses_rules, summary=summary)
+    _REGISTRY[name] = spec
+    return spec
+
+
+def controller_names() -> tuple[str, ...]:
+    """The registered names, in registration order."""
+    return tuple(_REGISTRY)
+
+
+def controller_spec(name: str) -> ControllerSpec:
+    """The entry called ``name``.
+
+    Raises
+    ------
+    ValueError
+        No such controller; the message lists the known ones.
+    """
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(_REGISTRY)}") from None
 
 
 def make_controller(name: str, *, rules: str | Path | None = None) -> Controller:
@@ -17,17 +101,44 @@ def make_controller(name: str, *, rules: str | Path | None = None) -> Controller
 
     Parameters
     ----------
-    name : {'crisp', 'fuzzy'}
-        ``crisp`` is the paper's threshold rule; ``fuzzy`` the fuzzy inference system.
+    name : str
+        One of :func:`controller_names` (``crisp``, ``fuzzy``, ``fuzzy-fixed``, ...).
     rules : path, optional
-        Rule file for the fuzzy controller; the packaged default rule base when omitted.
+        Rule file for a controller built from rules (:attr:`ControllerSpec.uses_rules`);
+        the packaged default rule base when omitted; ignored by the others.
+
+    Raises
+    ------
+    ValueError
+        Unknown name.
     """
-    if name == "crisp":
-        from fuzzy.crisp import CrispController
+    spec = controller_spec(name)
+    return spec.factory(rules if spec.uses_rules else None)
 
-        return CrispController()
-    if name == "fuzzy":
-        from fuzzy.fuzzycontroller import FuzzyController
 
-        return FuzzyController.from_file(rules) if rules is not None else FuzzyController()
-    raise ValueError(f"unknown controller {name!r}; expected one of {', '.join(CONTROLLER_NAMES)}")
+def _crisp(rules: str | Path | None) -> Controller:
+    from fuzzy.crisp import CrispController
+
+    return CrispController()
+
+
+def _fuzzy(rules: str | Path | None) -> Controller:
+    from fuzzy.fuzzycontroller import FuzzyController
+
+    return FuzzyController.from_file(rules) if rules is not None else FuzzyController()
+
+
+def _fuzzy_fixed(rules: str | Path | None) -> Controller:
+    from codegen.controller import FixedPointController
+
+    return FixedPointController.from_rules(rules)
+
+
+register_controller("crisp", _crisp, uses_rules=False, summary="the paper's crisp thresholds")
+register_controller("fuzzy", _fuzzy, uses_rules=True, summary="the fuzzy inference system")
+register_controller(
+    "fuzzy-fixed", _fuzzy_fixed, uses_rules=True, summary="the PIC tables' fixed-point model (codegen)"
+)
+
+#: The built-in names (``--controller`` choices): ``("crisp", "fuzzy", "fuzzy-fixed")``.
+CONTROLLER_NAMES: tuple[str, ...] = controller_names()

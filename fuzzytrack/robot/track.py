@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final, Literal, Protocol, TextIO
 
-from fuzzy.controller import Controller
+from fuzzy.controller import Controller, ControllerKind
 from fuzzy.decision import Decision
 from fuzzytrack.robot.link import SerialLink
 from fuzzytrack.robot.protocol import encode_legacy, encode_measurement, encode_rates
@@ -77,11 +77,15 @@ class DetectorLike(Protocol):
     def detect(self, image: Any) -> Detection: ...
 
 
-def default_mode(controller_name: str, *, on_chip: bool) -> Mode:
-    """``on-chip`` when asked; else ``legacy`` for the crisp controller and ``rates`` for any other."""
+def default_mode(kind: ControllerKind, *, on_chip: bool) -> Mode:
+    """``on-chip`` when asked; else ``legacy`` for letters, ``rates`` for rates.
+
+    ``kind`` is the controller's :attr:`fuzzy.controller.Controller.kind`: the crisp
+    controller decides command letters, the fuzzy ones wheel rates.
+    """
     if on_chip:
         return "on-chip"
-    return "legacy" if controller_name == "crisp" else "rates"
+    return "legacy" if kind == "letters" else "rates"
 
 
 def message_for(
