@@ -25,6 +25,7 @@ convention of the protocol; Python's ``round`` and numpy's ``rint`` round halves
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -42,6 +43,7 @@ __all__ = [
     "c_identifier",
     "default_quantisation",
     "round_half_away",
+    "round_half_away_one",
 ]
 
 #: Output codes run from -OUTPUT_FULL_SCALE to +OUTPUT_FULL_SCALE (Q7 without -128).
@@ -69,6 +71,13 @@ def round_half_away(x: npt.ArrayLike) -> npt.NDArray[np.int64]:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"cannot quantise non-finite values, got {a[~np.isfinite(a)].ravel()[:3]}")
     return (np.sign(a) * np.floor(np.abs(a) + 0.5)).astype(np.int64)
+
+
+def round_half_away_one(x: float) -> int:
+    """:func:`round_half_away` of one number, in plain Python (the wire's per-frame path, ~10x faster)."""
+    if not math.isfinite(x):
+        raise ValueError(f"cannot quantise a non-finite value {x!r}")
+    return int(math.copysign(math.floor(abs(x) + 0.5), x))
 
 
 def c_identifier(name: str) -> str:
@@ -140,6 +149,11 @@ class InputQuant:
         q = round_half_away((np.asarray(value, dtype=float) - self.offset) / self.scale)
         return np.clip(q, self.code_min, self.code_max)
 
+    def quantise_one(self, value: float) -> int:
+        """:meth:`quantise` of one number, in plain Python (same arithmetic, for per-frame use)."""
+        q = round_half_away_one((float(value) - self.offset) / self.scale)
+        return min(max(q, self.code_min), self.code_max)
+
     def dequantise(self, code: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Codes (shape (...)) to the input values they stand for (shape (...))."""
         return self.offset + self.scale * np.asarray(code, dtype=float)
@@ -209,6 +223,15 @@ class OutputQuant:
     def quantise(self, y: npt.ArrayLike) -> npt.NDArray[np.int64]:
         """Output values (shape (...)) to codes -127..127 (shape (...)), half away from zero."""
         return np.clip(round_half_away(self.to_code_units(y)), -OUTPUT_FULL_SCALE, OUTPUT_FULL_SCALE)
+
+    def quantise_one(self, y: float) -> int:
+        """:meth:`quantise` of one number, in plain Python (same arithmetic, for per-frame use)."""
+        q = round_half_away_one((float(y) - self.mid) / (self.span / 2.0) * OUTPUT_FULL_SCALE)
+        return min(max(q, -OUTPUT_FULL_SCALE), OUTPUT_FULL_SCALE)
+
+    def dequantise_one(self, code: int) -> float:
+        """:meth:`dequantise` of one code, in plain Python."""
+        return self.mid + (self.span / 2.0) * float(code) / OUTPUT_FULL_SCALE
 
     def dequantise(self, code: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Codes (shape (...)) to output values (shape (...))."""

@@ -108,22 +108,22 @@ def crc8(data: bytes | bytearray | memoryview) -> int:
 
 def quantise_x_offset(x_offset_px: float) -> int:
     """``x_offset_q = clamp(round(x_offset_px / 2.5), -128, 127)`` (int8)."""
-    return int(_X_Q.quantise(x_offset_px))
+    return _X_Q.quantise_one(x_offset_px)
 
 
 def quantise_box_size(box_size_px: float) -> int:
     """``box_size_q = clamp(round(box_size_px), 0, 255)`` (uint8)."""
-    return int(_BOX_Q.quantise(box_size_px))
+    return _BOX_Q.quantise_one(box_size_px)
 
 
 def quantise_rate(rate: float) -> int:
     """``rate_q = clamp(round(rate * 127), -127, 127)`` (int8; -128 is never sent)."""
-    return int(_RATE_Q.quantise(rate))
+    return _RATE_Q.quantise_one(rate)
 
 
 def dequantise_rate(rate_q: int) -> float:
     """The rate fraction of a wire code; -128 counts as -127 (PROTOCOL.md)."""
-    return float(_RATE_Q.dequantise(max(int(rate_q), -RATE_SCALE)))
+    return _RATE_Q.dequantise_one(max(int(rate_q), -RATE_SCALE))
 
 
 def legacy_rates_q(rates: CommandRates | None = None) -> dict[Command, tuple[int, int]]:

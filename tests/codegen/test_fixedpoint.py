@@ -126,3 +126,21 @@ def test_c_identifier() -> None:
     assert c_identifier("x_offset_px") == "x_offset"
     assert c_identifier("left_rate") == "left_rate"
     assert c_identifier("2nd-input") == "v_2nd_input"
+
+
+def test_one_number_path_equals_the_array_path() -> None:
+    # The wire (fuzzytrack.robot.protocol) quantises one number per frame in plain Python;
+    # it must give the array path's codes everywhere, halves and clipping included.
+    from codegen.fixedpoint import OutputQuant, ball_quantisation, round_half_away_one
+
+    values = np.concatenate([np.arange(-400.0, 400.0, 0.25), [0.5, -0.5, 2.5, -2.5, 1e9, -1e9]])
+    assert [round_half_away_one(float(v)) for v in values] == round_half_away(values).tolist()
+    q = ball_quantisation()
+    odd = OutputQuant("y", -3.0, 7.0)
+    for quant in (*q.inputs, *q.outputs, odd):
+        assert [quant.quantise_one(float(v)) for v in values] == quant.quantise(values).tolist()
+    for out in (q.outputs[0], odd):
+        codes = np.arange(-127, 128)
+        assert [out.dequantise_one(int(c)) for c in codes] == out.dequantise(codes).tolist()
+    with pytest.raises(ValueError, match="non-finite"):
+        round_half_away_one(float("nan"))
