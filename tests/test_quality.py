@@ -58,6 +58,58 @@ def test_layering(package: str) -> None:
     assert not bad, "imports against the data flow:\n" + "\n".join(bad)
 
 
+#: The rooms of the application, bottom first: a room may import its own modules and
+#: those of lower ranks, never one of the same or a higher rank (``runlog`` and ``pic``
+#: share the bottom and stay independent; ``__main__`` is the entry point above the CLI).
+ROOM_RANKS: dict[str, int] = {
+    "fuzzytrack.runlog": 0,
+    "fuzzytrack.pic": 0,
+    "fuzzytrack.robot": 1,
+    "fuzzytrack.sim": 2,
+    "fuzzytrack.analysis": 3,
+    "fuzzytrack.cli": 4,
+    "fuzzytrack.__main__": 5,
+}
+
+
+def _room(module: str) -> str:
+    """``fuzzytrack.robot.link`` -> ``fuzzytrack.robot``; ``fuzzytrack`` itself stays."""
+    return ".".join(module.split(".")[:2])
+
+
+def _fuzzytrack_imports(path: Path) -> list[tuple[int, str]]:
+    """(line, imported fuzzytrack module) for every absolute import in ``path``, late ones too."""
+    out: list[tuple[int, str]] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), filename=str(path))):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names if a.name.startswith("fuzzytrack.")]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            if node.module == "fuzzytrack":  # ``from fuzzytrack import runlog``
+                out += [(node.lineno, f"fuzzytrack.{a.name}") for a in node.names]
+            elif node.module.startswith("fuzzytrack."):
+                out.append((node.lineno, node.module))
+    return out
+
+
+def test_fuzzytrack_rooms_in_order() -> None:
+    """No room of ``fuzzytrack`` imports a room of the same or a higher rank; every file is in a room."""
+    bad: list[str] = []
+    for path in sorted((REPO / "fuzzytrack").rglob("*.py")):
+        module = ".".join(path.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+        if module == "fuzzytrack":
+            assert not _fuzzytrack_imports(path), "fuzzytrack/__init__.py imports a room"
+            continue
+        room = _room(module)
+        if room not in ROOM_RANKS:
+            bad.append(f"{path.relative_to(REPO)}: room {room} has no place in ROOM_RANKS")
+            continue
+        for line, name in _fuzzytrack_imports(path):
+            target = _room(name)
+            if target != room and ROOM_RANKS.get(target, 99) >= ROOM_RANKS[room]:
+                bad.append(f"{path.relative_to(REPO)}:{line} ({room}) imports {name} ({target})")
+    assert not bad, "imports against the room order:\n" + "\n".join(bad)
+
+
 def _module_imports(package: str) -> dict[str, set[str]]:
     """Each module of ``package`` -> the modules of ``package`` it imports, wherever in it.
 
