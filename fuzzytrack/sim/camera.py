@@ -34,14 +34,18 @@ import control as ct
 import numpy as np
 import numpy.typing as npt
 
+from fuzzytrack.sim.dropout import DropoutModel, IidDropout
+
 __all__ = [
     "CAMERA_INPUTS",
     "CAMERA_OUTPUTS",
     "BallProjection",
     "CameraParams",
     "GeometricSensor",
+    "MeasurementErrors",
     "Sensor",
     "ball_in_camera_frame",
+    "draw_errors",
     "make_camera",
     "project_ball",
     "project_ball_scalar",
@@ -261,6 +265,36 @@ class Sensor(Protocol):
         ...
 
 
+@dataclass(frozen=True, slots=True)
+class MeasurementErrors:
+    """The seeded errors of one run, per frame (shape ``(n_frames,)`` each)."""
+
+    noise_x_px: npt.NDArray[np.float64]
+    noise_box_px: npt.NDArray[np.float64]
+    dropped: npt.NDArray[np.bool_]
+
+
+def draw_errors(
+    params: CameraParams, *, n_frames: int, seed: int, dropout: DropoutModel | None = None
+) -> MeasurementErrors:
+    """Draw one run's centre noise, box noise and dropout mask, in that order, from one generator.
+
+    ``dropout`` defaults to :class:`fuzzytrack.sim.dropout.IidDropout` at
+    ``params.dropout_prob``.  The batched simulator draws with this same function, so a
+    run's errors depend on its seed only, never on the batch it runs in.
+    """
+    rng = np.random.default_rng(seed)
+
+    def gaussian(sigma: float) -> npt.NDArray[np.float64]:
+        # No draw at all for sigma 0, so the later streams stay as they were.
+        return rng.normal(0.0, sigma, n_frames) if sigma else np.zeros(n_frames)
+
+    nx = gaussian(params.noise_x_px)
+    nb = gaussian(params.noise_box_px)
+    model = dropout if dropout is not None else IidDropout(params.dropout_prob)
+    return MeasurementErrors(nx, nb, model.sample(rng, n_frames))
+
+
 class GeometricSensor:
     """The pinhole model with seeded noise and dropouts, drawn for ``n_frames`` frames up front.
 
@@ -272,19 +306,18 @@ class GeometricSensor:
         Frames in the run (frame ``k`` uses the ``k``-th draws; beyond it, none).
     seed : int
         Seed of :func:`numpy.random.default_rng`.
+    dropout : DropoutModel, optional
+        Dropout model (:mod:`fuzzytrack.sim.dropout`); i.i.d. at ``params.dropout_prob`` when omitted.
     """
 
-    def __init__(self, params: CameraParams, *, n_frames: int, seed: int) -> None:
+    def __init__(
+        self, params: CameraParams, *, n_frames: int, seed: int, dropout: DropoutModel | None = None
+    ) -> None:
         self.params = params
-        rng = np.random.default_rng(seed)
-
-        def gaussian(sigma: float) -> npt.NDArray[np.float64]:
-            # No draw at all for sigma 0, so the later streams stay as they were.
-            return rng.normal(0.0, sigma, n_frames) if sigma else np.zeros(n_frames)
-
-        self._nx = gaussian(params.noise_x_px)
-        self._nb = gaussian(params.noise_box_px)
-        self._drop = rng.random(n_frames) < params.dropout_prob
+        errors = draw_errors(params, n_frames=n_frames, seed=seed, dropout=dropout)
+        self._nx = errors.noise_x_px
+        self._nb = errors.noise_box_px
+        self._drop = errors.dropped
 
     def measure(
         self,

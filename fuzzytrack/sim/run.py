@@ -29,6 +29,7 @@ import numpy.typing as npt
 
 from fuzzy.controller import Controller
 from fuzzytrack.sim.camera import CameraParams, GeometricSensor, Sensor, make_camera, project_ball
+from fuzzytrack.sim.dropout import DropoutModel
 from fuzzytrack.sim.plant import PLANT_STATES, DriveParams, make_plant
 from fuzzytrack.sim.scenarios import Scenario
 
@@ -60,11 +61,15 @@ class SimConfig:
         Robot mechanics.
     camera : CameraParams
         Camera geometry and measurement errors.
+    dropout : DropoutModel, optional
+        Detection dropouts (:mod:`fuzzytrack.sim.dropout`); i.i.d. at
+        ``camera.dropout_prob`` when None.
     """
 
     dt_s: float = 1.0 / 30.0
     drive: DriveParams = field(default_factory=DriveParams)
     camera: CameraParams = field(default_factory=CameraParams)
+    dropout: DropoutModel | None = None
 
 
 @dataclass(frozen=True)
@@ -199,7 +204,7 @@ def simulate(
     n = math.floor(scenario.duration_s / cfg.dt_s + 1e-9) + 1
     t = np.arange(n, dtype=np.float64) * cfg.dt_s
     if sensor is None:
-        sensor = GeometricSensor(cfg.camera, n_frames=n, seed=scenario.seed)
+        sensor = GeometricSensor(cfg.camera, n_frames=n, seed=scenario.seed, dropout=cfg.dropout)
     bx, by = scenario.ball_xy(t)
     vis = scenario.ball_visible(t)
     light = scenario.lighting_level(t)
