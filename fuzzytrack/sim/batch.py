@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -89,6 +89,28 @@ class BatchRun:
     def n_runs(self) -> int:
         """Number of runs ``R``."""
         return int(self.x_m.shape[0])
+
+    def select(self, rows: Sequence[int], n_frames: int) -> BatchRun:
+        """The runs ``rows``, cut to their first ``n_frames`` frames.
+
+        The loop is causal, so this is exactly the batch a run of ``n_frames`` frames
+        would have given.
+        """
+        idx = np.asarray(rows, dtype=int)
+        if not 1 <= n_frames <= self.t_s.shape[0]:
+            raise ValueError(f"BatchRun.select: n_frames must be in 1..{self.t_s.shape[0]}, got {n_frames}")
+        per_frame = {
+            f.name: getattr(self, f.name)[idx, :n_frames]
+            for f in fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray) and getattr(self, f.name).ndim == 2
+        }
+        return replace(
+            self,
+            scenarios=tuple(self.scenarios[i] for i in idx),
+            seeds=tuple(self.seeds[i] for i in idx),
+            t_s=self.t_s[:n_frames],
+            **per_frame,
+        )
 
     @property
     def ball_distance_m(self) -> Array:
@@ -182,6 +204,7 @@ def simulate_batch(
     *,
     config: SimConfig | None = None,
     sensors: Sequence[Sensor | None] | None = None,
+    n_frames: int | None = None,
 ) -> BatchRun:
     """Run ``controller`` through every scenario at once.
 
@@ -196,6 +219,11 @@ def simulate_batch(
         Drive, camera, dropouts, frame period.
     sensors : sequence of Sensor or None, optional
         Per run, a sensor to use instead of the geometric model (rendered vision), or None.
+    n_frames : int, optional
+        Simulate every run for this many frames whatever its duration (runs of
+        different lengths in one batch; cut each with :meth:`BatchRun.select`).  The
+        measurement errors are drawn for each run's own length, so a run's first frames
+        do not depend on this.
 
     Returns
     -------
@@ -204,10 +232,17 @@ def simulate_batch(
     cfg = config if config is not None else SimConfig()
     if not scenarios:
         raise ValueError("simulate_batch: no scenarios")
-    counts = {frame_count(s.duration_s, cfg.dt_s) for s in scenarios}
-    if len(counts) != 1:
-        raise ValueError(f"simulate_batch: scenarios must have the same number of frames, got {sorted(counts)}")
-    n = counts.pop()
+    own = [frame_count(s.duration_s, cfg.dt_s) for s in scenarios]
+    if n_frames is None:
+        if len(set(own)) != 1:
+            raise ValueError(
+                f"simulate_batch: scenarios have different numbers of frames {sorted(set(own))}; pass n_frames"
+            )
+        n = own[0]
+    else:
+        if n_frames < 1:
+            raise ValueError(f"simulate_batch: n_frames must be >= 1, got {n_frames}")
+        n = n_frames
     R = len(scenarios)
     if sensors is not None and len(sensors) != R:
         raise ValueError(f"simulate_batch: {len(sensors)} sensors for {R} scenarios")
@@ -228,8 +263,9 @@ def simulate_batch(
         light[:, i] = sc.lighting_level(t)
         state[:3, i] = sc.robot_pose
         if sensors is None or sensors[i] is None:
-            err = draw_errors(cam, n_frames=n, seed=sc.seed, dropout=cfg.dropout)
-            nx[:, i], nb[:, i], drop[:, i] = err.noise_x_px, err.noise_box_px, err.dropped
+            m = min(n, own[i])
+            err = draw_errors(cam, n_frames=own[i], seed=sc.seed, dropout=cfg.dropout)
+            nx[:m, i], nb[:m, i], drop[:m, i] = err.noise_x_px[:m], err.noise_box_px[:m], err.dropped[:m]
     rendered = [i for i in range(R) if sensors is not None and sensors[i] is not None]
     half = cam.width_px / 2.0
     lat = cam.latency_frames

@@ -142,16 +142,24 @@ class GilbertElliott:
         )
 
     def sample(self, rng: np.random.Generator, n_frames: int) -> npt.NDArray[np.bool_]:
-        """Run the chain for ``n_frames`` frames: two uniform draws per frame (state, then loss)."""
-        u = rng.random((2, n_frames))
+        """Run the chain for ``n_frames`` frames.
+
+        The chain's stays in each state are geometric (``P(stay = j) = (1 - p)^(j-1) p``
+        with ``p`` the probability of leaving), so it is drawn as alternating stays,
+        starting from a stationary draw of the first state, then one uniform per frame
+        for the loss.
+        """
+        state = bool(rng.random() < self.stationary_bad)
         bad = np.empty(n_frames, dtype=bool)
-        state = bool(u[0, 0] < self.stationary_bad) if n_frames else False
-        for k in range(n_frames):
-            if k:
-                state = (u[0, k] >= self.p_bad_to_good) if state else (u[0, k] < self.p_good_to_bad)
-            bad[k] = state
+        k = 0
+        while k < n_frames:
+            leave = self.p_bad_to_good if state else self.p_good_to_bad
+            stay = n_frames - k if leave == 0 else int(rng.geometric(leave))
+            bad[k : k + stay] = state
+            k += stay
+            state = not state
         loss = np.where(bad, self.loss_bad, self.loss_good)
-        return np.asarray(u[1] < loss)
+        return np.asarray(rng.random(n_frames) < loss)
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,509 @@
+"""Experiments: (family, split, seed) runs of several controllers, batched, on any executor, resumable.
+
+The evaluation API is :func:`evaluate`: an experiment spec
+(:func:`fuzzytrack.sim.families.load_spec`), a split, a seed count and controller
+factories give the runs table, one row per (family, split, seed, controller) with every
+task metric of :mod:`fuzzytrack.analysis.metrics`::
+
+    spec = load_spec()                       # the packaged default
+    rows = evaluate(spec, split="validation", seeds=50,
+                    controllers={"crisp": ControllerFactory("crisp"),
+                                 "fuzzy": ControllerFactory("fuzzy", rules="my.json")})
+
+Work is cut into *chunks*: up to ``batch`` seeds of one family for one controller, run
+together by :func:`fuzzytrack.sim.batch.simulate_batch`.  A chunk's rows depend on its
+contents only, so every executor gives the same table:
+
+``local`` (default)
+    :class:`concurrent.futures.ProcessPoolExecutor` with ``workers`` processes (all
+    cores by default; ``workers=1`` runs in this process).
+``dask://HOST:PORT``
+    A Dask ``distributed`` scheduler already running there (``dask scheduler`` and
+    ``dask worker HOST:PORT`` on the machines), through :class:`distributed.Client`.
+
+With an output folder, each finished chunk is written to ``DIR/chunks/<id>.csv``
+atomically (temporary file, then :func:`os.replace`), and a later call with the same
+folder reads the finished chunks instead of running them again: an interrupted
+experiment resumes where it stopped, losing at most the chunks in flight.  The chunk id
+is a hash of everything that determines its rows (family definition, split, seeds,
+controller, rule file contents, plant, dropout model, vision).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fuzzy.controller import Controller
+from fuzzytrack.analysis.metrics import TASK_METRICS, TaskSettings, task_metrics_of_batch
+from fuzzytrack.sim.batch import frame_count, simulate_batch
+from fuzzytrack.sim.dropout import DropoutModel
+from fuzzytrack.sim.families import ExperimentSpec, Family
+from fuzzytrack.sim.variants import sim_config
+
+__all__ = [
+    "KEY_COLUMNS",
+    "RUN_COLUMNS",
+    "Chunk",
+    "ControllerFactory",
+    "ExperimentResult",
+    "evaluate",
+    "parse_executor",
+    "plan_chunks",
+    "read_rows",
+    "controllers_from_names",
+    "run_chunk",
+    "write_csv_atomic",
+]
+
+#: Columns that identify a run.
+KEY_COLUMNS: tuple[str, ...] = ("family", "split", "seed", "controller", "plant", "dropout", "vision")
+#: Every column of ``runs.csv``.
+RUN_COLUMNS: tuple[str, ...] = (*KEY_COLUMNS, *TASK_METRICS)
+#: Seeds per chunk by default: large enough for numpy to pay off, small enough to resume.
+DEFAULT_BATCH = 250
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerFactory:
+    """A picklable recipe for a controller: a registry name and an optional rule file.
+
+    ``fuzzy-fixed`` is the codegen fixed-point model of the rule base
+    (:class:`codegen.controller.FixedPointController`) when the registry does not know it.
+    """
+
+    name: str
+    rules: str | None = None
+
+    def __call__(self) -> Controller:
+        """Build the controller."""
+        from fuzzytrack.robot.controllers import make_controller
+
+        try:
+            if self.rules is None or self.name == "crisp":
+                return make_controller(self.name)
+            return make_controller(self.name, rules=self.rules)
+        except ValueError:
+            if self.name != "fuzzy-fixed":
+                raise
+        from codegen.controller import FixedPointController
+
+        return FixedPointController.from_rules(self.rules)
+
+    def fingerprint(self) -> str:
+        """Name plus the sha256 of the rule file's bytes (the rows depend on both)."""
+        if self.rules is None:
+            return self.name
+        try:
+            digest = hashlib.sha256(Path(self.rules).read_bytes()).hexdigest()
+        except OSError as exc:
+            raise ValueError(f"{self.rules}: cannot read rule file ({exc.strerror})") from None
+        return f"{self.name}:{digest}"
+
+
+def _chosen(spec: ExperimentSpec, families: Sequence[str] | None) -> list[Family]:
+    return list(spec.families) if not families else [spec.family(f) for f in families]
+
+
+def _family_fingerprint(family: Family) -> str:
+    return hashlib.sha256(repr(family).encode("utf-8")).hexdigest()
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Runs of one controller simulated together: ``(family index, seed)`` pairs of equal length."""
+
+    families: tuple[Family, ...]
+    runs: tuple[tuple[int, int], ...]
+    split: str
+    label: str
+    factory: Callable[[], Controller]
+    fingerprint: str
+    plant: str
+    dropout: DropoutModel
+    vision: bool
+
+    @property
+    def chunk_id(self) -> str:
+        """Hash of everything the rows depend on."""
+        text = repr(
+            (
+                [_family_fingerprint(f) for f in self.families],
+                self.runs,
+                self.split,
+                self.label,
+                self.fingerprint,
+                self.plant,
+                self.dropout,
+                self.vision,
+            )
+        )
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+def plan_chunks(
+    spec: ExperimentSpec,
+    *,
+    split: str,
+    seeds: int | None,
+    controllers: Mapping[str, Callable[[], Controller]],
+    plant: str | None = None,
+    dropout: str | None = None,
+    vision: bool = False,
+    families: Sequence[str] | None = None,
+    batch: int = DEFAULT_BATCH,
+) -> list[Chunk]:
+    """The chunks of an experiment.
+
+    Runs of all families with the same number of frames share batches (up to ``batch``
+    runs each); runs with rendered vision get a chunk each, so that they spread over the
+    workers.
+    """
+    if batch <= 0:
+        raise ValueError(f"batch must be > 0, got {batch}")
+    if not controllers:
+        raise ValueError("no controller to run")
+    chosen = _chosen(spec, families)
+    dname = dropout if dropout is not None else spec.dropout_name
+    if dname not in spec.dropouts:
+        raise ValueError(f"{spec.path}: dropout model {dname!r} is not defined (have {', '.join(spec.dropouts)})")
+    model = spec.dropouts[dname]
+    pl = plant if plant is not None else spec.plant
+    config = sim_config(pl)  # unknown variant names fail here, before any work
+    # Longest runs first, so that runs of similar length share a batch (a batch runs
+    # for its longest run's frames).
+    plain: list[tuple[int, int, int]] = []
+    rendered: list[tuple[int, int, int]] = []
+    for fi, fam in enumerate(chosen):
+        n = frame_count(fam.duration_s, config.dt_s)
+        (rendered if vision and fam.vision else plain).extend((n, fi, s) for s in fam.seeds(split, seeds))
+    plain.sort(key=lambda r: (-r[0], r[1], r[2]))
+    parts = [plain[i : i + batch] for i in range(0, len(plain), batch)]
+    parts_r = [[r] for r in rendered]
+    fams = tuple(chosen)
+    out: list[Chunk] = []
+    for label, factory in controllers.items():
+        fp = factory.fingerprint() if isinstance(factory, ControllerFactory) else label
+        for part, is_rendered in [*((p, False) for p in parts), *((p, True) for p in parts_r)]:
+            used = sorted({fi for _, fi, _ in part})
+            local = {fi: j for j, fi in enumerate(used)}
+            out.append(
+                Chunk(
+                    tuple(fams[fi] for fi in used),
+                    tuple((local[fi], s) for _, fi, s in part),
+                    split,
+                    label,
+                    factory,
+                    fp,
+                    pl,
+                    model,
+                    is_rendered,
+                )
+            )
+    return out
+
+
+_CONTROLLERS: dict[tuple[str, str], Controller] = {}
+
+
+def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
+    """Simulate one chunk and return its rows (column names :data:`RUN_COLUMNS`).
+
+    Controllers are built once per worker process and reused (they are pure functions of
+    their inputs).
+    """
+    key = (chunk.label, chunk.fingerprint)
+    ctl = _CONTROLLERS.get(key)
+    if ctl is None:
+        ctl = _CONTROLLERS[key] = chunk.factory()
+    config = sim_config(chunk.plant, chunk.dropout)
+    scenarios = [chunk.families[fi].scenario(s) for fi, s in chunk.runs]
+    sensors: list[Any] | None = None
+    if chunk.vision:
+        from fuzzytrack.sim.render import VisionSensor
+
+        sensors = [VisionSensor(config.camera, seed=sc.seed) for sc in scenarios]
+    lengths = [frame_count(sc.duration_s, config.dt_s) for sc in scenarios]
+    batch = simulate_batch(scenarios, ctl, config=config, sensors=sensors, n_frames=max(lengths))
+    settings = TaskSettings.for_config(config)
+    per_run: list[dict[str, Any]] = [{} for _ in scenarios]
+    for n in sorted(set(lengths)):
+        idx = [i for i, m in enumerate(lengths) if m == n]
+        for i, m in zip(idx, task_metrics_of_batch(batch.select(idx, n), settings=settings).rows(), strict=True):
+            per_run[i] = m
+    rows = []
+    for (fi, seed), m in zip(chunk.runs, per_run, strict=True):
+        row: dict[str, Any] = {
+            "family": chunk.families[fi].name,
+            "split": chunk.split,
+            "seed": seed,
+            "controller": chunk.label,
+            "plant": chunk.plant,
+            "dropout": chunk.dropout.name,
+            "vision": chunk.vision,
+        }
+        row.update(m)
+        rows.append(row)
+    return rows
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return str(v)
+
+
+def write_csv_atomic(path: str | Path, columns: Sequence[str], rows: Iterable[Mapping[str, Any]]) -> Path:
+    """Write ``rows`` as CSV to a temporary file beside ``path``, then move it into place.
+
+    NaN becomes an empty cell and booleans 1/0; floats keep every digit (``repr``).
+    """
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([_cell(r.get(c, "")) for c in columns])
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    tmp.write_text(buf.getvalue(), encoding="utf-8")
+    os.replace(tmp, out)
+    return out
+
+
+_BOOL_COLUMNS = {"vision", "success", "censored", "approach_contact", "ball_contact"}
+_TEXT_COLUMNS = {"family", "split", "controller", "plant", "dropout"}
+
+
+def read_rows(path: str | Path) -> list[dict[str, Any]]:
+    """Rows of a ``runs.csv`` (or chunk file) with types restored.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, line and column of a value that does not parse.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ValueError(f"{p}: cannot read ({exc.strerror})") from None
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in RUN_COLUMNS if c not in (reader.fieldnames or [])]
+    if missing:
+        raise ValueError(f"{p}: not a runs table (missing column {missing[0]!r})")
+    rows = []
+    for line, raw in enumerate(reader, start=2):
+        row: dict[str, Any] = {}
+        for c in RUN_COLUMNS:
+            v = raw[c]
+            try:
+                if c in _TEXT_COLUMNS:
+                    row[c] = v
+                elif c == "seed":
+                    row[c] = int(v)
+                elif c in _BOOL_COLUMNS:
+                    row[c] = bool(int(v))
+                else:
+                    row[c] = float(v) if v != "" else math.nan
+            except ValueError:
+                raise ValueError(f"{p}:{line}: column {c!r}: cannot read {v!r}") from None
+        rows.append(row)
+    return rows
+
+
+class _Inline:
+    """Runs chunks in this process, one after the other."""
+
+    def map_unordered(self, fn: Callable[[Chunk], Any], chunks: Sequence[Chunk]) -> Iterable[tuple[int, Any]]:
+        for i, c in enumerate(chunks):
+            yield i, fn(c)
+
+    def close(self) -> None:
+        pass
+
+
+class _Local:
+    def __init__(self, workers: int) -> None:
+        self.pool = ProcessPoolExecutor(max_workers=workers)
+
+    def map_unordered(self, fn: Callable[[Chunk], Any], chunks: Sequence[Chunk]) -> Iterable[tuple[int, Any]]:
+        futures = {self.pool.submit(fn, c): i for i, c in enumerate(chunks)}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+    def close(self) -> None:
+        self.pool.shutdown(cancel_futures=True)
+
+
+class _Dask:
+    def __init__(self, address: str) -> None:
+        try:
+            from distributed import Client
+        except ImportError as exc:  # pragma: no cover - distributed is a dependency
+            raise ValueError(f"--executor dask needs the 'distributed' package ({exc})") from None
+        try:
+            self.client = Client(address, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"cannot reach the Dask scheduler at {address} ({exc})") from None
+
+    def map_unordered(self, fn: Callable[[Chunk], Any], chunks: Sequence[Chunk]) -> Iterable[tuple[int, Any]]:
+        from distributed import as_completed as dask_completed
+
+        # pure=False: a chunk is submitted once per call; its key need not be its content.
+        futures = self.client.map(fn, list(chunks), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for fut in dask_completed(futures):
+            yield index[fut.key], fut.result()
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def parse_executor(text: str, *, workers: int | None = None) -> Any:
+    """The executor named ``local`` or ``dask://HOST:PORT`` (any Dask address after ``dask://``)."""
+    if text == "local":
+        n = workers if workers is not None else (os.cpu_count() or 1)
+        if n <= 0:
+            raise ValueError(f"--workers must be > 0, got {n}")
+        return _Inline() if n == 1 else _Local(n)
+    if text.startswith("dask://"):
+        rest = text[len("dask://") :]
+        if not rest:
+            raise ValueError("--executor dask://HOST:PORT needs the scheduler's address")
+        address = rest if "://" in rest else f"tcp://{rest}"
+        return _Dask(address)
+    raise ValueError(f"unknown executor {text!r}; expected local or dask://HOST:PORT")
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """The runs table and how it was made."""
+
+    rows: list[dict[str, Any]]
+    chunks: int
+    reused_chunks: int
+    wall_s: float
+    simulated_s: float
+
+
+def evaluate(
+    spec: ExperimentSpec,
+    *,
+    split: str,
+    controllers: Mapping[str, Callable[[], Controller]],
+    seeds: int | None = None,
+    plant: str | None = None,
+    dropout: str | None = None,
+    vision: bool = False,
+    families: Sequence[str] | None = None,
+    executor: str | Any = "local",
+    workers: int | None = None,
+    batch: int = DEFAULT_BATCH,
+    out_dir: str | Path | None = None,
+    progress: bool = True,
+) -> ExperimentResult:
+    """Run an experiment and return its runs table (see the module notes).
+
+    Parameters
+    ----------
+    spec : ExperimentSpec
+        Families and variants.
+    split : {'train', 'validation', 'test'}
+        Which seeds.
+    controllers : mapping of label to factory
+        Each factory (picklable for process and Dask executors, e.g.
+        :class:`ControllerFactory`) builds the controller whose rows carry ``label``.
+    seeds : int, optional
+        The first ``seeds`` seeds of the split of every family (all when None).
+    plant, dropout : str, optional
+        Variant names (the spec's when None).
+    vision : bool
+        Render frames and run the detector for families marked ``vision``; otherwise
+        every family runs on the geometric camera model.
+    families : sequence of str, optional
+        Only these families.
+    executor : str or executor
+        ``"local"``, ``"dask://HOST:PORT"``, or an object from :func:`parse_executor`.
+    workers : int, optional
+        Local processes (all cores when None).
+    batch : int
+        Seeds per chunk.
+    out_dir : path, optional
+        Keep finished chunks under ``out_dir/chunks`` and resume from them.
+    progress : bool
+        tqdm bar on stderr (runs done, rate, ETA).
+    """
+    from tqdm import tqdm
+
+    chunks = plan_chunks(
+        spec,
+        split=split,
+        seeds=seeds,
+        controllers=controllers,
+        plant=plant,
+        dropout=dropout,
+        vision=vision,
+        families=families,
+        batch=batch,
+    )
+    t0 = time.perf_counter()
+    results: list[list[dict[str, Any]] | None] = [None] * len(chunks)
+    folder = Path(out_dir) / "chunks" if out_dir is not None else None
+    if folder is not None:
+        folder.mkdir(parents=True, exist_ok=True)
+        for i, c in enumerate(chunks):
+            f = folder / f"{c.chunk_id}.csv"
+            if f.is_file():
+                try:
+                    results[i] = read_rows(f)
+                except ValueError:
+                    results[i] = None  # a damaged chunk is run again
+    reused = sum(r is not None for r in results)
+    todo = [i for i, r in enumerate(results) if r is None]
+    total_runs = sum(len(c.runs) for c in chunks)
+    done_runs = sum(len(chunks[i].runs) for i, r in enumerate(results) if r is not None)
+    ex = parse_executor(executor, workers=workers) if isinstance(executor, str) else executor
+    try:
+        with tqdm(
+            total=total_runs, initial=done_runs, desc="experiment", unit="run", disable=not progress, leave=False
+        ) as bar:
+            for j, rows in ex.map_unordered(run_chunk, [chunks[i] for i in todo]):
+                i = todo[j]
+                results[i] = rows
+                if folder is not None:
+                    write_csv_atomic(folder / f"{chunks[i].chunk_id}.csv", RUN_COLUMNS, rows)
+                bar.update(len(chunks[i].runs))
+    finally:
+        if isinstance(executor, str):
+            ex.close()
+    # Table order whatever the chunking: family (spec order), controller, seed.
+    fam_order = {f.name: i for c in chunks for i, f in enumerate(_chosen(spec, families))}
+    ctl_order = {label: i for i, label in enumerate(controllers)}
+    rows_out = sorted(
+        (r for res in results for r in (res or [])),
+        key=lambda r: (fam_order[r["family"]], ctl_order[r["controller"]], r["seed"]),
+    )
+    simulated = sum(c.families[fi].duration_s for c in chunks for fi, _ in c.runs)
+    return ExperimentResult(rows_out, len(chunks), reused, time.perf_counter() - t0, simulated)
+
+
+def controllers_from_names(names: Sequence[str], *, rules: str | None = None) -> dict[str, ControllerFactory]:
+    """Factories for controller names (``rules`` applies to the fuzzy ones); labels are the names."""
+    out: dict[str, ControllerFactory] = {}
+    for n in names:
+        if n in out:
+            raise ValueError(f"controller {n!r} given twice")
+        out[n] = ControllerFactory(n, rules if n != "crisp" else None)
+    return out

@@ -1,0 +1,177 @@
+"""``fuzzytrack experiment run|report|fit-dropout``: scenario-family experiments with statistics."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["register", "run"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg, unused-ignore]
+    """Add the ``experiment`` subcommand and its actions."""
+    p = sub.add_parser(
+        "experiment",
+        help="run controllers over scenario families and seeds; statistics and a report",
+        description=(
+            "Run controllers over the scenario families of an experiment spec (TOML/JSON; 'default' is "
+            "the packaged fuzzytrack/sim/data/experiment.toml) with the batched simulator, and write "
+            "runs.csv, summary.csv, paired.csv, report.md and report.html with plots."
+        ),
+    )
+    acts = p.add_subparsers(dest="action", metavar="ACTION")
+    acts.required = True
+    r = acts.add_parser("run", help="run an experiment and write its tables and report")
+    r.add_argument("spec", metavar="SPEC", help="experiment spec file, or 'default'")
+    r.add_argument("--out", metavar="DIR", required=True, help="output folder (resumes what is there)")
+    r.add_argument(
+        "--split", choices=("train", "validation", "test"), default="validation", help="seed split (default: %(default)s)"
+    )
+    r.add_argument("--seeds", type=int, metavar="N", help="first N seeds of the split per family (default: all)")
+    r.add_argument(
+        "--controller", metavar="NAME", action="append", default=[], help="controller; repeatable (default: the spec's)"
+    )
+    r.add_argument("--rules", metavar="FILE", help="rule file for the fuzzy controllers")
+    r.add_argument("--family", metavar="NAME", action="append", default=[], help="only this family; repeatable")
+    r.add_argument("--plant", metavar="VARIANT", help="plant variant: ramp or no-ramp (default: the spec's)")
+    r.add_argument("--dropout", metavar="MODEL", help="dropout model: iid or burst (default: the spec's)")
+    r.add_argument("--vision", action="store_true", help="render frames and run the detector for vision families")
+    r.add_argument(
+        "--executor", default="local", metavar="local|dask://HOST:PORT", help="where to run (default: %(default)s)"
+    )
+    r.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    r.add_argument("--batch", type=int, default=None, metavar="N", help="runs simulated together per chunk")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=run)
+    rep = acts.add_parser("report", help="rebuild summary.csv, paired.csv and the report from DIR/runs.csv")
+    rep.add_argument("dir", metavar="DIR")
+    rep.set_defaults(func=run)
+    fit = acts.add_parser(
+        "fit-dropout",
+        help="fit the Gilbert-Elliott burst model to a track log and print its [dropout.burst] table",
+    )
+    fit.add_argument("log", metavar="LOG", help="run log from `fuzzytrack track ... --log LOG`")
+    fit.add_argument(
+        "--ball-free",
+        metavar="FILE|shared-video|none",
+        default="auto",
+        help="frames without a ball to leave out: a JSON file ({\"ball_free\": [[a, b], ...]}), "
+        "'shared-video' for the hand-marked stretches of the shared video, 'none'; default: "
+        "shared-video when the log's source is green-ball-640x480.mp4, else none",
+    )
+    fit.add_argument("--frame-rate", type=float, default=30.0, metavar="HZ", help="simulator frame rate (default 30)")
+    fit.set_defaults(func=run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import json
+    import sys
+    import time
+    from pathlib import Path
+
+    from fuzzytrack.analysis.experiment_report import build_report
+    from fuzzytrack.analysis.experiments import (
+        DEFAULT_BATCH,
+        RUN_COLUMNS,
+        controllers_from_names,
+        evaluate,
+        write_csv_atomic,
+    )
+    from fuzzytrack.sim.families import load_spec
+
+    spec = load_spec(None if args.spec == "default" else args.spec)
+    names = args.controller or list(spec.controllers)
+    controllers = controllers_from_names(names, rules=args.rules)
+    for label, factory in controllers.items():
+        try:
+            factory()
+        except (ImportError, OSError) as exc:
+            raise ValueError(f"controller {label!r} is not available: {exc}") from None
+    out = Path(args.out)
+    t0 = time.perf_counter()
+    res = evaluate(
+        spec,
+        split=args.split,
+        seeds=args.seeds,
+        controllers=controllers,
+        plant=args.plant,
+        dropout=args.dropout,
+        vision=args.vision,
+        families=args.family or None,
+        executor=args.executor,
+        workers=args.workers,
+        batch=args.batch or DEFAULT_BATCH,
+        out_dir=out,
+        progress=not args.quiet,
+    )
+    write_csv_atomic(out / "runs.csv", RUN_COLUMNS, res.rows)
+    meta = {
+        "spec": spec.path,
+        "split": args.split,
+        "seeds per family": args.seeds if args.seeds is not None else "all",
+        "controllers": names,
+        "rules": args.rules or "packaged default",
+        "plant": args.plant or spec.plant,
+        "dropout": f"{args.dropout or spec.dropout_name}: {spec.dropouts[args.dropout or spec.dropout_name]}",
+        "vision": "rendered frames + detector for vision families" if args.vision else "geometric camera model",
+        "executor": args.executor,
+        "runs": len(res.rows),
+    }
+    tmp = out / ".experiment.json.tmp"
+    tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
+    tmp.replace(out / "experiment.json")
+    rep = build_report(res.rows, out, meta=meta, controllers=names)
+    wall = time.perf_counter() - t0
+    print(
+        f"{len(res.rows)} runs ({res.reused_chunks} of {res.chunks} chunks reused), "
+        f"{res.simulated_s:.0f} simulated s in {res.wall_s:.1f} s wall "
+        f"({res.simulated_s / max(res.wall_s, 1e-9):.0f}x real time); report in {wall:.1f} s total",
+        file=sys.stderr,
+    )
+    print(rep.markdown)
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from fuzzytrack.runlog import read_runlog
+    from fuzzytrack.sim.dropout import fit_from_runlog
+    from vision.evaluate import load_ball_free
+
+    log = Path(args.log)
+    if not log.is_file():
+        raise ValueError(f"{log}: no such run log")
+    choice = args.ball_free
+    if choice == "auto":
+        source = str(read_runlog(log).header.source or "")
+        choice = "shared-video" if source.endswith("green-ball-640x480.mp4") else "none"
+    absent = [] if choice == "none" else load_ball_free(None if choice == "shared-video" else choice)
+    fit = fit_from_runlog(log, absent=absent)
+    model = fit.model
+    note = ""
+    if fit.frame_rate_hz is not None and abs(fit.frame_rate_hz - args.frame_rate) > 1e-6:
+        model = model.at_frame_rate(fit.frame_rate_hz, args.frame_rate)
+        note = f", rescaled {fit.frame_rate_hz:.2f} -> {args.frame_rate:g} frames/s"
+    left_out = "none left out" if not absent else f"{len(absent)} ball-free stretches left out"
+    print(f"# {fit.misses} misses in {fit.frames} in-view frames, {fit.bursts} bursts of lengths {list(fit.burst_lengths)}")
+    print(f"# mean burst {model.mean_burst_frames:.2f} frames, long-run loss {model.loss_rate:.4f}")
+    print("[dropout.burst]")
+    print(f"p_good_to_bad = {model.p_good_to_bad!r}")
+    print(f"p_bad_to_good = {model.p_bad_to_good!r}")
+    print(f"loss_good = {model.loss_good!r}")
+    print(f"loss_bad = {model.loss_bad!r}")
+    print(f'fitted_from = "{log.name} ({left_out}{note})"')
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handle ``fuzzytrack experiment``."""
+    if args.action == "run":
+        return _run(args)
+    if args.action == "fit-dropout":
+        return _fit(args)
+    from fuzzytrack.analysis.experiment_report import write_experiment_report
+
+    rep = write_experiment_report(args.dir)
+    print(rep.markdown)
+    return 0
