@@ -96,3 +96,13 @@ DEFAULT_RULES_BILINEAR_REL_TOL = 0.009
 #: outputs), over every input code pair: largest error as a fraction of the output range,
 #: the 1 % budget of issue 4 / the codegen report (firmware/generated/report.json).
 DEFAULT_RULES_TABLE_MAX_ERROR = 0.01
+
+# -- experiments (issue 14) ------------------------------------------------------------------
+
+#: The batched simulator against the python-control reference on the named scenarios: the
+#: same arithmetic in the same order, so positions agree to rounding (issue 14 asks 1e-9 m;
+#: measured: bit-identical on every named scenario and controller).
+BATCH_VS_REFERENCE_M = 1e-9
+#: Commanded rates of the two simulators (same controller arithmetic; the fuzzy engine's
+#: array path may differ from its scalar path in the last bit).
+BATCH_VS_REFERENCE_RATE = 1e-12

@@ -158,7 +158,15 @@ def summary_table(rows: Sequence[Mapping[str, Any]]) -> list[SummaryRow]:
                     sr = success_rate(vals > 0.5)
                     out.append(
                         SummaryRow(
-                            fam, split, ctl, metric, "rate (Wilson CI)", sr.rate, sr.ci_low, sr.ci_high, sr.n,
+                            fam,
+                            split,
+                            ctl,
+                            metric,
+                            "rate (Wilson CI)",
+                            sr.rate,
+                            sr.ci_low,
+                            sr.ci_high,
+                            sr.n,
                             f"{sr.successes} of {sr.n}",
                         )
                     )
@@ -170,8 +178,15 @@ def summary_table(rows: Sequence[Mapping[str, Any]]) -> list[SummaryRow]:
                     km_text = "not reached (under half succeed)" if math.isnan(km) else f"{km:.2f} s"
                     out.append(
                         SummaryRow(
-                            fam, split, ctl, metric, "median of successes", est.estimate, est.ci_low,
-                            est.ci_high, est.n,
+                            fam,
+                            split,
+                            ctl,
+                            metric,
+                            "median of successes",
+                            est.estimate,
+                            est.ci_low,
+                            est.ci_high,
+                            est.n,
                             f"success in {int(ok.sum())} of {ok.size}; Kaplan-Meier median {km_text}",
                         )
                     )
@@ -180,7 +195,18 @@ def summary_table(rows: Sequence[Mapping[str, Any]]) -> list[SummaryRow]:
                     missing = int(np.count_nonzero(~np.isfinite(vals)))
                     detail = f"undefined in {missing} of {vals.size} runs" if missing else ""
                     out.append(
-                        SummaryRow(fam, split, ctl, metric, "mean", est.estimate, est.ci_low, est.ci_high, est.n, detail)
+                        SummaryRow(
+                            fam,
+                            split,
+                            ctl,
+                            metric,
+                            "mean",
+                            est.estimate,
+                            est.ci_low,
+                            est.ci_high,
+                            est.n,
+                            detail,
+                        )
                     )
     return out
 
@@ -189,7 +215,9 @@ def _compared(metric: str) -> bool:
     return metric in LOWER_IS_BETTER and metric != "time_to_success_s"
 
 
-def paired_table(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str] | None = None) -> list[PairedRow]:
+def paired_table(
+    rows: Sequence[Mapping[str, Any]], controllers: Sequence[str] | None = None
+) -> list[PairedRow]:
     """Every later controller against every earlier one, per (family, split, metric), Holm across all."""
     raw: list[PairedRow] = []
     for (fam, split), by_ctl in _groups(rows).items():
@@ -209,14 +237,22 @@ def paired_table(rows: Sequence[Mapping[str, Any]], controllers: Sequence[str] |
                         continue
                     raw.append(
                         PairedRow(
-                            fam, split, a, b, metric, res.median_diff, res.ci_low, res.ci_high, res.p_value,
-                            math.nan, res.effect_size, res.n,
+                            fam,
+                            split,
+                            a,
+                            b,
+                            metric,
+                            res.median_diff,
+                            res.ci_low,
+                            res.ci_high,
+                            res.p_value,
+                            math.nan,
+                            res.effect_size,
+                            res.n,
                         )
                     )
     adjusted = holm([r.p_value for r in raw])
-    return [
-        PairedRow(**{**asdict(r), "p_holm": p}) for r, p in zip(raw, adjusted, strict=True)
-    ]
+    return [PairedRow(**{**asdict(r), "p_holm": p}) for r, p in zip(raw, adjusted, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -236,6 +272,10 @@ def _f(v: float, digits: int = 2) -> str:
     return "-" if not math.isfinite(v) else f"{v:.{digits}f}"
 
 
+def _interval(v: float, lo: float, hi: float, digits: int) -> str:
+    return f"{_f(v, digits)} [{_f(lo, digits)}, {_f(hi, digits)}]"
+
+
 def _p(v: float) -> str:
     if not math.isfinite(v):
         return "-"
@@ -243,7 +283,13 @@ def _p(v: float) -> str:
 
 
 def _digits(metric: str) -> int:
-    return 3 if metric in ("rms_distance_m", "approach_min_distance_m", "fraction_in_zone") else 1 if "jerk" in metric else 2
+    return (
+        3
+        if metric in ("rms_distance_m", "approach_min_distance_m", "fraction_in_zone")
+        else 1
+        if "jerk" in metric
+        else 2
+    )
 
 
 def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -256,7 +302,9 @@ def _colour(i: int) -> str:
     return ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"][i % 6]
 
 
-def _plot_success(summary: Sequence[SummaryRow], families: Sequence[str], controllers: Sequence[str], path: Path) -> Path:
+def _plot_success(
+    summary: Sequence[SummaryRow], families: Sequence[str], controllers: Sequence[str], path: Path
+) -> Path:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10, 0.35 * len(families) * len(controllers) + 1.5))
@@ -298,17 +346,28 @@ def _plot_distributions(
         for ci, ctl in enumerate(controllers):
             data, pos = [], []
             for fi, fam in enumerate(families):
-                v = np.array([r[metric] for r in rows if r["family"] == fam and r["controller"] == ctl], float)
+                v = np.array(
+                    [r[metric] for r in rows if r["family"] == fam and r["controller"] == ctl], float
+                )
                 v = v[np.isfinite(v)]
                 if v.size:
                     data.append(v)
                     pos.append(fi + ci * step)
             if data:
-                bp = ax.boxplot(data, positions=pos, vert=False, widths=step * 0.8, patch_artist=True, showfliers=False)
+                bp = ax.boxplot(
+                    data,
+                    positions=pos,
+                    orientation="horizontal",
+                    widths=step * 0.8,
+                    patch_artist=True,
+                    showfliers=False,
+                )
                 for box in bp["boxes"]:
                     box.set_facecolor(_colour(ci))
                     box.set_alpha(0.5)
-        ax.set_yticks([i + 0.4 - step / 2 for i in range(len(families))], families if mi == 0 else [""] * len(families))
+        ax.set_yticks(
+            [i + 0.4 - step / 2 for i in range(len(families))], families if mi == 0 else [""] * len(families)
+        )
         ax.invert_yaxis()
         unit = _UNITS.get(metric, "")
         ax.set_xlabel(f"{metric}" + (f" ({unit})" if unit else ""))
@@ -345,7 +404,9 @@ def _plot_paired(pairs: Sequence[PairedRow], families: Sequence[str], path: Path
                         hi.append(max(0.0, p.ci_high - p.median_diff) if math.isfinite(p.ci_high) else 0.0)
             ax.errorbar(xs, ys, xerr=[lo, hi], fmt="o", color=_colour(k + 1), capsize=3, label=f"{a} - {b}")
         ax.axvline(0.0, color="k", lw=0.8)
-        ax.set_yticks([i + 0.4 - step / 2 for i in range(len(families))], families if mi == 0 else [""] * len(families))
+        ax.set_yticks(
+            [i + 0.4 - step / 2 for i in range(len(families))], families if mi == 0 else [""] * len(families)
+        )
         ax.invert_yaxis()
         better = "lower" if LOWER_IS_BETTER[metric] else "higher"
         ax.set_xlabel(f"{metric}: median paired difference ({better} is better for a)")
@@ -371,12 +432,21 @@ def _claims(pairs: Sequence[PairedRow], families: Sequence[str]) -> list[str]:
             if not sel:
                 continue
             good = "lower" if LOWER_IS_BETTER[metric] else "higher"
-            better = [p for p in sel if p.p_holm < 0.05 and ((p.median_diff < 0) == LOWER_IS_BETTER[metric]) and p.median_diff != 0]
-            worse = [p for p in sel if p.p_holm < 0.05 and ((p.median_diff > 0) == LOWER_IS_BETTER[metric]) and p.median_diff != 0]
+            better = [
+                p
+                for p in sel
+                if p.p_holm < 0.05 and ((p.median_diff < 0) == LOWER_IS_BETTER[metric]) and p.median_diff != 0
+            ]
+            worse = [
+                p
+                for p in sel
+                if p.p_holm < 0.05 and ((p.median_diff > 0) == LOWER_IS_BETTER[metric]) and p.median_diff != 0
+            ]
             lines.append(
                 f"- **{metric}** ({good} is better), {a} - {b}: significantly better for {a} in "
                 f"{len(better)} of {len(sel)} families, significantly worse in {len(worse)} "
-                f"(Holm-adjusted p < 0.05); no significant difference in {len(sel) - len(better) - len(worse)}."
+                "(Holm-adjusted p < 0.05); no significant difference in "
+                f"{len(sel) - len(better) - len(worse)}."
             )
     return lines
 
@@ -456,7 +526,9 @@ def build_report(
             for metric in metric_cols:
                 s = by.get((fam, c, metric))
                 d = _digits(metric)
-                cells.append("-" if s is None else f"{_f(s.estimate, d)} [{_f(s.ci_low, d)}, {_f(s.ci_high, d)}]")
+                cells.append(
+                    "-" if s is None else f"{_f(s.estimate, d)} [{_f(s.ci_low, d)}, {_f(s.ci_high, d)}]"
+                )
             trows.append(cells)
         md += [_md_table(["controller", *metric_cols], trows), ""]
     md += [
@@ -477,7 +549,7 @@ def build_report(
             p.family,
             f"{p.controller_a} - {p.controller_b}",
             p.metric,
-            f"{_f(p.median_diff, _digits(p.metric))} [{_f(p.ci_low, _digits(p.metric))}, {_f(p.ci_high, _digits(p.metric))}]",
+            _interval(p.median_diff, p.ci_low, p.ci_high, _digits(p.metric)),
             _p(p.p_value),
             _p(p.p_holm),
             _f(p.effect_size),
@@ -486,8 +558,17 @@ def build_report(
         for p in pairs
         if p.metric in HEADLINE
     ]
-    md += [_md_table(["family", "pair", "metric", "median diff [CI]", "p", "p Holm", "Cliff's delta", "n"], prows), ""]
-    md += ["All metrics of every run: `runs.csv`; every estimate: `summary.csv`; every comparison: `paired.csv`.", ""]
+    md += [
+        _md_table(
+            ["family", "pair", "metric", "median diff [CI]", "p", "p Holm", "Cliff's delta", "n"], prows
+        ),
+        "",
+    ]
+    md += [
+        "All metrics of every run: `runs.csv`; every estimate: `summary.csv`; "
+        "every comparison: `paired.csv`.",
+        "",
+    ]
     text = "\n".join(md)
     md_path = out / "report.md"
     md_path.write_text(text, encoding="utf-8")

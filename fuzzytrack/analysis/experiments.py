@@ -56,11 +56,11 @@ __all__ = [
     "Chunk",
     "ControllerFactory",
     "ExperimentResult",
+    "controllers_from_names",
     "evaluate",
     "parse_executor",
     "plan_chunks",
     "read_rows",
-    "controllers_from_names",
     "run_chunk",
     "write_csv_atomic",
 ]
@@ -175,7 +175,9 @@ def plan_chunks(
     chosen = _chosen(spec, families)
     dname = dropout if dropout is not None else spec.dropout_name
     if dname not in spec.dropouts:
-        raise ValueError(f"{spec.path}: dropout model {dname!r} is not defined (have {', '.join(spec.dropouts)})")
+        raise ValueError(
+            f"{spec.path}: dropout model {dname!r} is not defined (have {', '.join(spec.dropouts)})"
+        )
     model = spec.dropouts[dname]
     pl = plant if plant is not None else spec.plant
     config = sim_config(pl)  # unknown variant names fail here, before any work
@@ -238,7 +240,9 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     per_run: list[dict[str, Any]] = [{} for _ in scenarios]
     for n in sorted(set(lengths)):
         idx = [i for i, m in enumerate(lengths) if m == n]
-        for i, m in zip(idx, task_metrics_of_batch(batch.select(idx, n), settings=settings).rows(), strict=True):
+        for i, m in zip(
+            idx, task_metrics_of_batch(batch.select(idx, n), settings=settings).rows(), strict=True
+        ):
             per_run[i] = m
     rows = []
     for (fi, seed), m in zip(chunk.runs, per_run, strict=True):
@@ -477,7 +481,12 @@ def evaluate(
     ex = parse_executor(executor, workers=workers) if isinstance(executor, str) else executor
     try:
         with tqdm(
-            total=total_runs, initial=done_runs, desc="experiment", unit="run", disable=not progress, leave=False
+            total=total_runs,
+            initial=done_runs,
+            desc="experiment",
+            unit="run",
+            disable=not progress,
+            leave=False,
         ) as bar:
             for j, rows in ex.map_unordered(run_chunk, [chunks[i] for i in todo]):
                 i = todo[j]

@@ -24,19 +24,35 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     r.add_argument("spec", metavar="SPEC", help="experiment spec file, or 'default'")
     r.add_argument("--out", metavar="DIR", required=True, help="output folder (resumes what is there)")
     r.add_argument(
-        "--split", choices=("train", "validation", "test"), default="validation", help="seed split (default: %(default)s)"
+        "--split",
+        choices=("train", "validation", "test"),
+        default="validation",
+        help="seed split (default: %(default)s)",
     )
-    r.add_argument("--seeds", type=int, metavar="N", help="first N seeds of the split per family (default: all)")
     r.add_argument(
-        "--controller", metavar="NAME", action="append", default=[], help="controller; repeatable (default: the spec's)"
+        "--seeds", type=int, metavar="N", help="first N seeds of the split per family (default: all)"
+    )
+    r.add_argument(
+        "--controller",
+        metavar="NAME",
+        action="append",
+        default=[],
+        help="controller; repeatable (default: the spec's)",
     )
     r.add_argument("--rules", metavar="FILE", help="rule file for the fuzzy controllers")
-    r.add_argument("--family", metavar="NAME", action="append", default=[], help="only this family; repeatable")
+    r.add_argument(
+        "--family", metavar="NAME", action="append", default=[], help="only this family; repeatable"
+    )
     r.add_argument("--plant", metavar="VARIANT", help="plant variant: ramp or no-ramp (default: the spec's)")
     r.add_argument("--dropout", metavar="MODEL", help="dropout model: iid or burst (default: the spec's)")
-    r.add_argument("--vision", action="store_true", help="render frames and run the detector for vision families")
     r.add_argument(
-        "--executor", default="local", metavar="local|dask://HOST:PORT", help="where to run (default: %(default)s)"
+        "--vision", action="store_true", help="render frames and run the detector for vision families"
+    )
+    r.add_argument(
+        "--executor",
+        default="local",
+        metavar="local|dask://HOST:PORT",
+        help="where to run (default: %(default)s)",
     )
     r.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
     r.add_argument("--batch", type=int, default=None, metavar="N", help="runs simulated together per chunk")
@@ -54,11 +70,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
         "--ball-free",
         metavar="FILE|shared-video|none",
         default="auto",
-        help="frames without a ball to leave out: a JSON file ({\"ball_free\": [[a, b], ...]}), "
+        help='frames without a ball to leave out: a JSON file ({"ball_free": [[a, b], ...]}), '
         "'shared-video' for the hand-marked stretches of the shared video, 'none'; default: "
         "shared-video when the log's source is green-ball-640x480.mp4, else none",
     )
-    fit.add_argument("--frame-rate", type=float, default=30.0, metavar="HZ", help="simulator frame rate (default 30)")
+    fit.add_argument(
+        "--frame-rate", type=float, default=30.0, metavar="HZ", help="simulator frame rate (default 30)"
+    )
     fit.set_defaults(func=run)
 
 
@@ -112,7 +130,9 @@ def _run(args: argparse.Namespace) -> int:
         "rules": args.rules or "packaged default",
         "plant": args.plant or spec.plant,
         "dropout": f"{args.dropout or spec.dropout_name}: {spec.dropouts[args.dropout or spec.dropout_name]}",
-        "vision": "rendered frames + detector for vision families" if args.vision else "geometric camera model",
+        "vision": "rendered frames + detector for vision families"
+        if args.vision
+        else "geometric camera model",
         "executor": args.executor,
         "runs": len(res.rows),
     }
@@ -153,7 +173,10 @@ def _fit(args: argparse.Namespace) -> int:
         model = model.at_frame_rate(fit.frame_rate_hz, args.frame_rate)
         note = f", rescaled {fit.frame_rate_hz:.2f} -> {args.frame_rate:g} frames/s"
     left_out = "none left out" if not absent else f"{len(absent)} ball-free stretches left out"
-    print(f"# {fit.misses} misses in {fit.frames} in-view frames, {fit.bursts} bursts of lengths {list(fit.burst_lengths)}")
+    print(
+        f"# {fit.misses} misses in {fit.frames} in-view frames, "
+        f"{fit.bursts} bursts of lengths {list(fit.burst_lengths)}"
+    )
     print(f"# mean burst {model.mean_burst_frames:.2f} frames, long-run loss {model.loss_rate:.4f}")
     print("[dropout.burst]")
     print(f"p_good_to_bad = {model.p_good_to_bad!r}")

@@ -45,7 +45,7 @@ Array = npt.NDArray[np.float64]
 
 
 def frame_count(duration_s: float, dt_s: float) -> int:
-    """Frames in a run of ``duration_s`` (both ends included), as :func:`fuzzytrack.sim.simulate` counts them."""
+    """Frames in a run of ``duration_s``, both ends included, as :func:`fuzzytrack.sim.simulate` counts."""
     return math.floor(duration_s / dt_s + 1e-9) + 1
 
 
@@ -160,9 +160,7 @@ def _sinc_half(a: Array) -> Array:
     return np.where(small, 1.0 - h * h / 6.0, np.sin(safe) / safe)
 
 
-def step_drive(
-    params: DriveParams, dt: float, state: Array, left_rate: Array, right_rate: Array
-) -> Array:
+def step_drive(params: DriveParams, dt: float, state: Array, left_rate: Array, right_rate: Array) -> Array:
     """Advance poses and wheel rates ``state`` (shape ``(5, R)``) by one frame; returns the new state.
 
     The arithmetic of :func:`fuzzytrack.sim.plant.make_plant`'s update, on arrays.
@@ -236,7 +234,8 @@ def simulate_batch(
     if n_frames is None:
         if len(set(own)) != 1:
             raise ValueError(
-                f"simulate_batch: scenarios have different numbers of frames {sorted(set(own))}; pass n_frames"
+                f"simulate_batch: scenarios have different numbers of frames {sorted(set(own))}; "
+                "pass n_frames"
             )
         n = own[0]
     else:
@@ -266,7 +265,7 @@ def simulate_batch(
             m = min(n, own[i])
             err = draw_errors(cam, n_frames=own[i], seed=sc.seed, dropout=cfg.dropout)
             nx[:m, i], nb[:m, i], drop[:m, i] = err.noise_x_px[:m], err.noise_box_px[:m], err.dropped[:m]
-    rendered = [i for i in range(R) if sensors is not None and sensors[i] is not None]
+    rendered: list[tuple[int, Sensor]] = [(i, s) for i, s in enumerate(sensors or ()) if s is not None]
     half = cam.width_px / 2.0
     lat = cam.latency_frames
     poses = np.empty((n, 5, R))
@@ -289,8 +288,7 @@ def simulate_batch(
         m_found[k] = got
         m_x[k] = np.where(got, np.minimum(half, np.maximum(-half, xo + nx[k])), 0.0)
         m_box[k] = np.where(got, np.maximum(1.0, np.round(bo + nb[k])), 0.0)
-        for i in rendered:
-            sensor = sensors[i]  # type: ignore[index]
+        for i, sensor in rendered:
             f, xv, bv = sensor.measure(
                 k,
                 (float(state[0, i]), float(state[1, i]), float(state[2, i])),

@@ -188,7 +188,9 @@ def _splits(where: str, v: Any, default: Mapping[str, tuple[int, int]] | None) -
             raise SpecError(f"{where}.{name}: missing seed range [first, stop)")
         r = v[name]
         if not (
-            isinstance(r, list) and len(r) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in r)
+            isinstance(r, list)
+            and len(r) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) for x in r)
         ):
             raise SpecError(f"{where}.{name}: must be [first, stop) with two integers, got {r!r}")
         if r[0] < 0:
@@ -200,9 +202,7 @@ def _splits(where: str, v: Any, default: Mapping[str, tuple[int, int]] | None) -
         for b in SPLITS[i + 1 :]:
             (a0, a1), (b0, b1) = out[a], out[b]
             if a0 < b1 and b0 < a1:
-                raise SpecError(
-                    f"{where}: seed ranges of {a!r} [{a0}, {a1}) and {b!r} [{b0}, {b1}) overlap"
-                )
+                raise SpecError(f"{where}: seed ranges of {a!r} [{a0}, {a1}) and {b!r} [{b0}, {b1}) overlap")
     return out
 
 
@@ -273,7 +273,13 @@ class Family:
         if li is not None and rng.random() < li["probability"]:
             level, t0 = li["level"].draw(rng), li["start_s"].draw(rng)
             ramp, hold = max(li["ramp_s"].draw(rng), 1e-3), li["hold_s"].draw(rng)
-            light = ((0.0, 1.0), (t0, 1.0), (t0 + ramp, level), (t0 + ramp + hold, level), (t0 + 2 * ramp + hold, 1.0))
+            light = (
+                (0.0, 1.0),
+                (t0, 1.0),
+                (t0 + ramp, level),
+                (t0 + ramp + hold, level),
+                (t0 + 2 * ramp + hold, 1.0),
+            )
         return Scenario(
             name=self.name,
             description=self.description,
@@ -296,7 +302,10 @@ def _ball(motion: str, p: Mapping[str, float]) -> dict[str, Any]:
         side = 1.0 if p["direction"] >= 0 else -1.0  # +1: from the left to the right
         w = p["half_width_m"]
         t_end = 2 * w / max(p["speed_mps"], 1e-6)
-        return {"type": "waypoints", "points": [[0.0, p["ahead_m"], side * w], [t_end, p["ahead_m"], -side * w]]}
+        return {
+            "type": "waypoints",
+            "points": [[0.0, p["ahead_m"], side * w], [t_end, p["ahead_m"], -side * w]],
+        }
     if motion == "weave":
         return {
             "type": "zigzag",
@@ -345,7 +354,9 @@ class ExperimentSpec:
         for f in self.families:
             if f.name == name:
                 return f
-        raise ValueError(f"{self.path}: no family {name!r}; known: {', '.join(f.name for f in self.families)}")
+        raise ValueError(
+            f"{self.path}: no family {name!r}; known: {', '.join(f.name for f in self.families)}"
+        )
 
 
 def _positive(where: str, v: Any) -> float:
@@ -405,7 +416,7 @@ def _parse_family(
         elif isinstance(wanted, list) and all(isinstance(n, str) for n in wanted) and wanted:
             names = wanted
         else:
-            raise SpecError(f"{where}.scenarios: must be \"builtin\" or a non-empty list of scenario names")
+            raise SpecError(f'{where}.scenarios: must be "builtin" or a non-empty list of scenario names')
         out = []
         for n in names:
             if n not in known:
@@ -448,7 +459,9 @@ def _parse_family(
             params=params,
             splits=fam_splits,
             occlusion=_event(f"{where}.occlusion", entry.get("occlusion"), ("start_s", "length_s")),
-            lighting=_event(f"{where}.lighting", entry.get("lighting"), ("level", "start_s", "ramp_s", "hold_s")),
+            lighting=_event(
+                f"{where}.lighting", entry.get("lighting"), ("level", "start_s", "ramp_s", "hold_s")
+            ),
             vision=vision,
         )
     ]
@@ -477,8 +490,13 @@ def _dropouts(where: str, v: Any) -> dict[str, DropoutModel]:
             bad = sorted(set(t) - allowed)
             if bad:
                 raise SpecError(f"{where}.burst.{bad[0]}: unknown field")
+            num = {k: _number(f"{where}.burst.{k}", x) for k, x in t.items()}
             out["burst"] = GilbertElliott(
-                **{k: _number(f"{where}.burst.{k}", x) for k, x in t.items()}, fitted_from=str(fitted)
+                num["p_good_to_bad"],
+                num["p_bad_to_good"],
+                num.get("loss_good", 0.0),
+                num.get("loss_bad", 1.0),
+                fitted_from=str(fitted),
             )
     except (TypeError, AttributeError):
         raise SpecError(f"{where}: [dropout.iid] and [dropout.burst] must be tables") from None
@@ -512,7 +530,9 @@ def load_spec(path: str | Path | None = None) -> ExperimentSpec:
         raise SpecError(f"{p}: the spec must be a table")
     extra = sorted(set(data) - {"experiment", "dropout", "splits", "family"})
     if extra:
-        raise SpecError(f"{p}: unknown top-level field {extra[0]!r} (expected experiment, dropout, splits, family)")
+        raise SpecError(
+            f"{p}: unknown top-level field {extra[0]!r} (expected experiment, dropout, splits, family)"
+        )
     exp = data.get("experiment", {})
     if not isinstance(exp, dict):
         raise SpecError(f"{p}: [experiment] must be a table")
@@ -522,7 +542,9 @@ def load_spec(path: str | Path | None = None) -> ExperimentSpec:
     duration = _positive(f"{p}: experiment.duration_s", exp.get("duration_s", 20.0))
     plant = exp.get("plant", "ramp")
     if plant not in PLANT_VARIANTS:
-        raise SpecError(f"{p}: experiment.plant: unknown plant {plant!r} (expected {', '.join(PLANT_VARIANTS)})")
+        raise SpecError(
+            f"{p}: experiment.plant: unknown plant {plant!r} (expected {', '.join(PLANT_VARIANTS)})"
+        )
     dropouts = _dropouts(f"{p}: dropout", data.get("dropout"))
     dname = exp.get("dropout", "iid")
     if dname not in dropouts:
@@ -531,7 +553,11 @@ def load_spec(path: str | Path | None = None) -> ExperimentSpec:
             "a burst model needs a [dropout.burst] table)"
         )
     controllers = exp.get("controllers", ["crisp", "fuzzy"])
-    if not isinstance(controllers, list) or not controllers or not all(isinstance(c, str) for c in controllers):
+    if (
+        not isinstance(controllers, list)
+        or not controllers
+        or not all(isinstance(c, str) for c in controllers)
+    ):
         raise SpecError(f"{p}: experiment.controllers: must be a non-empty list of controller names")
     splits = _splits(f"{p}: splits", data["splits"], None) if "splits" in data else None
     entries = data.get("family")
