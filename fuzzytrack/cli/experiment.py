@@ -156,7 +156,7 @@ def _fit(args: argparse.Namespace) -> int:
 
     from fuzzytrack.runlog import read_runlog
     from fuzzytrack.sim.dropout import fit_from_runlog
-    from vision.evaluate import load_ball_free
+    from vision.labels import load_ball_free
 
     log = Path(args.log)
     if not log.is_file():

@@ -63,7 +63,7 @@ def test_frame_rate_rescaling_keeps_burst_seconds() -> None:
 def test_shipped_burst_model_is_the_fit_of_the_shared_video(shared: Path, tmp_path: Path) -> None:
     from fuzzytrack.cli import main
     from fuzzytrack.sim.families import load_spec
-    from vision.evaluate import load_ball_free
+    from vision.labels import load_ball_free
 
     log = tmp_path / "video.jsonl"
     video = shared / "data" / "video" / "green-ball-640x480.mp4"
