@@ -29,6 +29,9 @@ FIS_TABLES_SRC := $(wildcard $(TABLES)/fuzzy_tables.c)
 ifeq ($(FIS_TABLES_SRC),)
 FIS_SRC := tests/fis_eval_double.c
 FIS_KIND := double
+# The double's stand-in for the generated header (same names; tests/double/).
+HOST_INC += -Itests/double
+PORTABLE_HDR += tests/double/fuzzy_tables.h
 else
 FIS_SRC := $(FIS_TABLES_SRC)
 FIS_KIND := tables

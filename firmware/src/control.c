@@ -3,7 +3,7 @@
  */
 #include "control.h"
 
-#include "fis.h"
+#include "fuzzy_tables.h"
 #include "protocol.h"
 
 FW_AT(FW_RAM_CTL_COMMAND) uint8_t ctl_command;
@@ -92,8 +92,8 @@ uint8_t ctl_measurement(void)
     }
     if ((proto_arg0 & PROTO_MFLAG_FUZZY) != 0u) {
         fis_eval_q((int8_t)proto_arg1, proto_arg2);
-        ctl_left_q = fis_out_q[FIS_OUT_Q_LEFT];
-        ctl_right_q = fis_out_q[FIS_OUT_Q_RIGHT];
+        ctl_left_q = fis_out_q[FIS_OUT_LEFT_RATE];
+        ctl_right_q = fis_out_q[FIS_OUT_RIGHT_RATE];
         ctl_apply_rates();
         return (uint8_t)(PROTO_RFLAG_FOUND | PROTO_RFLAG_FUZZY);
     }

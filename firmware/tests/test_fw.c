@@ -20,7 +20,7 @@
 #include <string.h>
 
 #include "config.h"
-#include "fis.h"
+#include "fuzzy_tables.h"
 #include "fwhost.h"
 #include "protocol.h"
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import ctypes
 import random
+import re
 import shutil
 import subprocess
 from collections.abc import Iterator
@@ -346,3 +347,25 @@ def test_fis_eval_built_on_host_equals_codegen_model(tmp_path: Path, repo_root: 
             model["left_rate"][x + 128, box],
             model["right_rate"][x + 128, box],
         )
+
+
+def _c_declarations(header: Path) -> set[str]:
+    """``#define NAME VALUE`` lines and prototypes/externs of a C header, whitespace-normalised."""
+    text = re.sub(r"/\*.*?\*/", " ", header.read_text(encoding="utf-8"), flags=re.S)
+    lines = text.splitlines()
+    out = {" ".join(ln.split()) for ln in lines if ln.startswith("#define FIS_")}
+    code = " ".join(ln for ln in lines if not ln.startswith("#"))
+    out.update(" ".join(st.split()) for st in code.split(";") if re.search(r"\bfis_\w+\s*[\[(]", st))
+    return out
+
+
+def test_firmware_uses_the_generated_interface() -> None:
+    """One interface: the firmware includes the generated header, and the test double's stand-in
+    (tests/double/fuzzy_tables.h, used only without tables) declares a subset of it, verbatim."""
+    for src in ("src/control.c", "hal/pic/bench_pic.c", "tests/test_fw.c", "tests/fis_eval_double.c"):
+        text = (FIRMWARE / src).read_text(encoding="utf-8")
+        assert '#include "fuzzy_tables.h"' in text and "fis.h" not in text, src
+    assert not (FIRMWARE / "src" / "fis.h").exists()
+    double = _c_declarations(FIRMWARE / "tests" / "double" / "fuzzy_tables.h")
+    generated = _c_declarations(FIRMWARE / "generated" / "fuzzy_tables.h")
+    assert len(double) == 6 and double <= generated, double - generated

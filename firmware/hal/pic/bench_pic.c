@@ -19,13 +19,13 @@
  *
  * then bench_done() is called forever. Inside the frame measurements the host
  * also breaks on ctl_measurement() and stepper_set_targets() to split off
- * the controller's own share (robot/firmware.py).
+ * the controller's own share (fuzzytrack/pic/bench.py).
  */
 #include "pic_board.h"
 #include "pic_config.h"
 
 #include "app.h"
-#include "fis.h"
+#include "fuzzy_tables.h"
 #include "hal.h"
 #include "protocol.h"
 
@@ -120,8 +120,8 @@ void main(void)
         bench_begin();
         fis_eval_q(bench_x[i], bench_box[i]);
         bench_end();
-        l = fis_out_q[FIS_OUT_Q_LEFT];
-        r = fis_out_q[FIS_OUT_Q_RIGHT];
+        l = fis_out_q[FIS_OUT_LEFT_RATE];
+        r = fis_out_q[FIS_OUT_RIGHT_RATE];
         bench_l = l;
         bench_r = r;
     }
