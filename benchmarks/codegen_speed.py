@@ -30,7 +30,7 @@ from pathlib import Path
 _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
-from codegen.emit_c import emit_c, write_c  # noqa: E402
+from codegen.emit_c import emit_c, mirror_sources, write_c  # noqa: E402
 from codegen.grid import parse_grid  # noqa: E402
 from codegen.source import default_rules_file, load_rules  # noqa: E402
 from codegen.tables import build_tables, sample_rule_base  # noqa: E402
@@ -44,22 +44,30 @@ INPUTS = [(-128, 0), (-37, 133), (0, 136), (12, 60), (50, 200), (127, 255), (-90
 
 NAIVE = r"""
 #include "fuzzy_tables.h"
-/* The baseline: the same nodes, bilinear interpolation written with * and /. */
+/* The baseline: the same nodes, bilinear interpolation written with * and /.
+ * di is the index step to the next node along x_offset (N1, or -N1 when the right
+ * table is the left one mirrored in x_offset and read backwards). */
 extern const uint8_t NODES_L[];
+#ifndef NODES_R_MIRRORED
 extern const uint8_t NODES_R[];
-static int8_t naive(const uint8_t *t, uint8_t i, uint8_t j, uint8_t fx, uint8_t fy)
+#endif
+static int8_t naive(const uint8_t *t, uint16_t k, int16_t di, uint8_t fx, uint8_t fy)
 {
     int32_t acc;
-    uint16_t k = (uint16_t)(i * N1 + j);
     acc = (int32_t)(16 - fx) * (16 - fy) * t[k] + (int32_t)(16 - fx) * fy * t[k + 1]
-        + (int32_t)fx * (16 - fy) * t[k + N1] + (int32_t)fx * fy * t[k + N1 + 1];
+        + (int32_t)fx * (16 - fy) * t[k + di] + (int32_t)fx * fy * t[k + di + 1];
     return (int8_t)((acc + 128) / 256 - 127);
 }
 void naive_eval(int8_t x, uint8_t b, int8_t *l, int8_t *r)
 {
     uint8_t u = (uint8_t)((uint8_t)x ^ 0x80u);
-    *l = naive(NODES_L, (uint8_t)(u / 16), (uint8_t)(b / 16), (uint8_t)(u % 16), (uint8_t)(b % 16));
-    *r = naive(NODES_R, (uint8_t)(u / 16), (uint8_t)(b / 16), (uint8_t)(u % 16), (uint8_t)(b % 16));
+    uint8_t i = (uint8_t)(u / 16), j = (uint8_t)(b / 16), fx = (uint8_t)(u % 16), fy = (uint8_t)(b % 16);
+    *l = naive(NODES_L, (uint16_t)(i * N1 + j), N1, fx, fy);
+#ifdef NODES_R_MIRRORED
+    *r = naive(NODES_L, (uint16_t)((N0 - 1 - i) * N1 + j), -N1, fx, fy);
+#else
+    *r = naive(NODES_R, (uint16_t)(i * N1 + j), N1, fx, fy);
+#endif
 }
 """
 
@@ -167,7 +175,10 @@ def bench_pic(rules: Path) -> None:
                 source = source.replace(f"static const uint8_t {name}[", f"const uint8_t {alias}[")
                 source = source.replace(f"{name}[", f"{alias}[")
             write_c(type(src)(src.header_name, src.header, src.source_name, source), work)
-            (work / "naive.c").write_text("#define N1 17\n" + NAIVE, encoding="utf-8")
+            mirrored = "#define NODES_R_MIRRORED 1\n" if mirror_sources(tables) else ""
+            (work / "naive.c").write_text(
+                "#define N0 17\n#define N1 17\n" + mirrored + NAIVE, encoding="utf-8"
+            )
             fast = _cycles(work, sdcc, port, chip, device, "fis_eval")
             slow = _cycles(work, sdcc, port, chip, device, "naive_eval")
         print(
