@@ -190,7 +190,7 @@ def test_cli_prints_the_jupyter_command(capsys: pytest.CaptureFixture[str]) -> N
     assert out.split() == [sys.executable, "-m", "jupyterlab", str(NOTEBOOK_DIR), "--no-browser", *root]
 
 
-def test_cli_without_jupyterlab_names_the_dev_extra(capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_without_jupyterlab_names_the_notebooks_extra(capsys: pytest.CaptureFixture[str]) -> None:
     import importlib.util
 
     from fuzzytrack.cli import main
@@ -200,7 +200,7 @@ def test_cli_without_jupyterlab_names_the_dev_extra(capsys: pytest.CaptureFixtur
     assert main(["notebooks"]) == 1
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1, lines
-    assert "pip install 'fuzzytrack[dev]'" in lines[0]
+    assert "pip install 'fuzzytrack[notebooks]'" in lines[0]
 
 
 def test_cli_folder_without_notebooks_is_a_one_line_error(
@@ -211,3 +211,43 @@ def test_cli_folder_without_notebooks_is_a_one_line_error(
     assert main(["notebooks", "--dir", str(tmp_path)]) == 1
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and str(tmp_path) in lines[0], lines
+
+
+@pytest.mark.slow
+def test_design_rules_widgets_update_viewer_and_surface(executed: dict[str, Any]) -> None:
+    """Notebook 01's sliders (ipywidgets) run headless: moving them redraws both panels."""
+    text = _all_text(executed["01_design_rules.ipynb"])
+    assert "viewer redrawn 2 times, surface redrawn 2 times" in text, text[-2000:]
+    assert "rule viewer at x_offset_px = -150: 25 rule rows" in text
+    m = re.search(r"left_rate goes (-?\d\.\d+) -> (-?\d\.\d+)", text)
+    assert m is not None and m.group(1) != m.group(2)  # widening the centre set changed the surface
+    widgets = [
+        o
+        for c in executed["01_design_rules.ipynb"].cells
+        for o in c.get("outputs", [])
+        if "application/vnd.jupyter.widget-view+json" in o.get("data", {})
+    ]
+    assert len(widgets) >= 4  # two slider rows and two output panels
+
+
+def test_cli_html_exports_executed_notebooks(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``fuzzytrack notebooks --html DIR`` on a small notebook: executed, converted, listed."""
+    pytest.importorskip("nbconvert")
+    from fuzzytrack.cli.notebooks import export_html
+
+    folder = tmp_path / "nbs"
+    folder.mkdir()
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("print(6 * 7)")]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, folder / "a.ipynb")
+    written = export_html(folder, tmp_path / "html", names=["a.ipynb"], progress=False)
+    assert written == [tmp_path / "html" / "a.html"]
+    page = written[0].read_text()
+    assert page.lstrip().lower().startswith("<!doctype html") and "42" in page
+    # The CLI checks --html before running anything: a file there is refused.
+    from fuzzytrack.cli import main
+
+    (tmp_path / "file").write_text("x")
+    assert main(["notebooks", "--html", str(tmp_path / "file")]) == 1
+    assert "is a file" in capsys.readouterr().err

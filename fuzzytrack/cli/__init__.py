@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-__all__ = ["CliError", "main"]
+__all__ = ["QUIET_OPENCV_ENV", "CliError", "main", "quiet_opencv"]
 
 #: Subcommand modules of :mod:`fuzzytrack.cli`, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -34,6 +34,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vision_eval",
     "vision_fit",
     "notebooks",
+    "log",
 )
 
 
@@ -46,7 +47,22 @@ class CliError(Exception):
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line on stderr and exit code 2."""
+    """An ArgumentParser whose usage errors are one line on stderr and exit code 2.
+
+    Its ``--help`` shows each option's default, and the command's example
+    (:data:`fuzzytrack.cli._examples.EXAMPLES`) as the epilog.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        from fuzzytrack.cli._examples import EXAMPLES
+        from fuzzytrack.cli._options import HelpFormatter
+
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+        command = self.prog.removeprefix("fuzzytrack").strip()
+        if self.epilog is None and command in EXAMPLES:
+            lines = EXAMPLES[command]
+            self.epilog = "example:\n" + "\n".join(f"  {line}" for line in lines)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
@@ -85,8 +101,30 @@ def _note_printer(command: str, fallback: Any) -> Any:
     return show
 
 
+#: Environment variables that quieten OpenCV's own logging (``[ WARN:0@...]`` lines from
+#: its video back ends, FFmpeg's ``moov atom not found``): fuzzytrack reports those failures
+#: itself in one line.  ``FUZZYTRACK_DEBUG`` set (to anything) keeps OpenCV's output.
+QUIET_OPENCV_ENV: dict[str, str] = {"OPENCV_LOG_LEVEL": "OFF", "OPENCV_FFMPEG_LOGLEVEL": "-8"}
+
+
+def quiet_opencv() -> None:
+    """Silence OpenCV's log lines unless ``FUZZYTRACK_DEBUG`` is set (before cv2 is imported).
+
+    Read by OpenCV when it loads; values the user set are kept.
+    """
+    if os.environ.get("FUZZYTRACK_DEBUG"):
+        return
+    for key, value in QUIET_OPENCV_ENV.items():
+        os.environ.setdefault(key, value)
+    cv2 = sys.modules.get("cv2")
+    logging = getattr(getattr(cv2, "utils", None), "logging", None)
+    if logging is not None:  # already loaded (a caller imported vision first)
+        logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit code."""
+    quiet_opencv()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

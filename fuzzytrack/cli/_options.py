@@ -29,6 +29,8 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescript
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         default = action.default
+        if "(default" in (action.help or ""):  # the help text already says it
+            return action.help
         if default is None or default is False or (isinstance(default, list) and not default):
             return action.help
         return super()._get_help_string(action)

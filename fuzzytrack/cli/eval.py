@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fuzzytrack.cli._options import HelpFormatter, check_out_file
+from fuzzytrack.cli._options import check_out_file
 
 __all__ = ["register", "run"]
 
@@ -23,9 +23,6 @@ def register(sub: Any) -> None:
         "output and each rule's firing strength (antecedent degree times weight). --plot also draws "
         "the rule viewer (one row per rule). --csv evaluates every row of a table instead, as "
         "MATLAB's evalfis does on a matrix: columns named after the inputs, outputs appended.",
-        formatter_class=HelpFormatter,
-        epilog="example: fuzzytrack eval tipper.fis service=2 food=1 --plot viewer.png\n"
-        "         fuzzytrack eval tipper.fis --csv points.csv --out tips.csv",
     )
     p.add_argument("file", metavar="FILE", help="rule file (.fis/.fcl/.fll)")
     p.add_argument("values", nargs="*", metavar="name=value", help="one value per input variable")

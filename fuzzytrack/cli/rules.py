@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fuzzytrack.cli._options import HelpFormatter, check_out_file
+from fuzzytrack.cli._options import check_out_file
 
 __all__ = ["register", "run"]
 
@@ -36,8 +36,6 @@ def register(sub: Any) -> None:
     show = actions.add_parser(
         "show",
         help="print a summary: variables, sets, operators, rules",
-        formatter_class=HelpFormatter,
-        epilog="example: fuzzytrack rules show fuzzy/data/ball_follow.fis --json",
     )
     show.add_argument("file", metavar="FILE")
     show.add_argument("--json", action="store_true", help="one JSON object instead of text")
@@ -46,8 +44,6 @@ def register(sub: Any) -> None:
     plot = actions.add_parser(
         "plot",
         help="plot every variable's membership functions (PNG)",
-        formatter_class=HelpFormatter,
-        epilog="example: fuzzytrack rules plot fuzzy/data/ball_follow.fis --out mfs.png",
     )
     plot.add_argument("file", metavar="FILE")
     plot.add_argument("--out", required=True, metavar="PNG", help="image to write, e.g. mfs.png")
@@ -61,8 +57,6 @@ def register(sub: Any) -> None:
         "with the output's name and unit; --3d adds a 3-D surface beside each map. For the "
         "ball-following inputs x_offset_px and box_size_px the crisp baseline's regions "
         "(P, F, L, R, S, B) are drawn over the map for comparison.",
-        formatter_class=HelpFormatter,
-        epilog="example: fuzzytrack rules surface tipper.fis --inputs food,service --3d --out surface.png",
     )
     surface.add_argument("file", metavar="FILE")
     surface.add_argument("--out", required=True, metavar="PNG", help="image to write, e.g. surface.png")
