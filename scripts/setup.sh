@@ -40,6 +40,12 @@ if ! .venv/bin/python -c 'import fuzzy, vision, codegen, fuzzytrack, pytest, skf
 fi
 
 if [ $with_toolchain -eq 1 ]; then
+  # Headless Chromium opens report.html in tests/fuzzytrack/analysis/test_report_browser.py.
+  if ! command -v chromium >/dev/null; then
+    echo "setup: installing chromium (headless browser for the report test)" >&2
+    as_root apt-get update -q
+    as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends chromium
+  fi
   if [ -f firmware/toolchain/install.sh ]; then
     bash firmware/toolchain/install.sh
   fi

@@ -21,7 +21,15 @@ from fuzzytrack.analysis.compare import Comparison, Trace
 from fuzzytrack.analysis.html import write_html
 from fuzzytrack.sim.metrics import METRIC_NAMES, MetricSettings
 
-__all__ = ["TABLE_COLUMNS", "ReportFiles", "format_table", "setup_markdown", "write_report"]
+__all__ = [
+    "MISSING_TEXT",
+    "TABLE_COLUMNS",
+    "ReportFiles",
+    "format_table",
+    "setup_markdown",
+    "summary_json",
+    "write_report",
+]
 
 #: (metric field, column heading, format, name in words with unit) of the metrics table:
 #: the heading is the short one of the printed table, the words label the report and plots.
@@ -50,6 +58,67 @@ class ReportFiles:
     html: Path
     csv: Path
     plots: tuple[Path, ...]
+
+    @property
+    def all(self) -> tuple[Path, ...]:
+        """Every file, report first."""
+        return (self.markdown, self.html, self.csv, *self.plots)
+
+
+def _json_value(v: Any) -> Any:
+    """Strict JSON: a missing (NaN) metric is null."""
+    if isinstance(v, float) and math.isnan(v):
+        return None
+    if isinstance(v, np.generic):
+        return _json_value(v.item())
+    return v
+
+
+def summary_json(cmp: Comparison, files: ReportFiles | None = None) -> dict[str, Any]:
+    """The comparison as plain data for ``--json``: per-run metrics, claim checks, replays, files.
+
+    Missing metrics are ``null`` (never NaN, which strict JSON does not have).
+    """
+    out: dict[str, Any] = {
+        "runs": [
+            {
+                "scenario": s.scenario,
+                "controller": s.controller,
+                "simulated": s.simulated,
+                "metrics": {k: _json_value(v) for k, v in s.metrics.as_dict().items()},
+            }
+            for s in cmp.runs
+        ],
+        "claims": [
+            {
+                "scenario": c.scenario,
+                "fuzzy": c.fuzzy,
+                "fewer_switches": c.fewer_switches,
+                "lower_rms_x": c.lower_rms_x,
+                "not_slower": c.not_slower,
+                "no_collision": c.no_collision,
+                "holds": c.holds,
+                "detail": c.detail,
+            }
+            for c in cmp.claims
+        ],
+        "claim_holds": sum(c.holds for c in cmp.claims),
+        "replays": [
+            {
+                "log": str(rp.log),
+                "crisp": rp.crisp,
+                "fuzzy": rp.fuzzy,
+                "frames": rp.n_frames,
+                "agreement": _json_value(float(rp.agreement)),
+            }
+            for rp in cmp.replays
+        ],
+        "notes": list(cmp.notes),
+    }
+    if files is not None:
+        out["report"] = str(files.markdown)
+        out["wrote"] = [str(p) for p in files.all]
+    return out
 
 
 def _fmt(value: Any, spec: str, key: str = "") -> str:

@@ -13,13 +13,35 @@ from pathlib import Path
 
 from vision.registry import DETECTOR_NAMES as DETECTOR_CHOICES
 
-__all__ = ["DETECTOR_CHOICES", "RULES_HELP", "HelpFormatter", "check_out_dir", "check_out_file"]
+__all__ = [
+    "DETECTOR_CHOICES",
+    "RULES_HELP",
+    "HelpFormatter",
+    "check_out_dir",
+    "check_out_file",
+    "prepare_run_dir",
+]
 
 #: What every rule-base argument accepts: ``fuzzy.load`` reads all of it (``FILE.py:NAME``
 #: runs the Python file and converts its ControlSystem ``NAME``; see :mod:`fuzzy.io`).
 RULES_HELP = (
     "rule file (.fis/.fcl/.fll) or model.py:NAME, a Python file that builds a scikit-fuzzy "
     "ControlSystem as NAME (the file is run)"
+)
+
+#: Files a run folder of ``demo`` (and ``experiment``) holds that ``--clean`` may remove:
+#: the run logs and the report files.  Anything else in the folder is never touched.
+RUN_DIR_OWN_FILES: tuple[str, ...] = (
+    "runs/*.jsonl",
+    "report.md",
+    "report.html",
+    "metrics.csv",
+    "paths.png",
+    "signals.png",
+    "rates.png",
+    "metrics.png",
+    "describing.png",
+    "replay.png",
 )
 
 
@@ -69,3 +91,35 @@ def _check_writable_dir(folder: Path, *, what: str) -> None:
             if not os.access(up, os.W_OK | os.X_OK):
                 raise ValueError(f"{what}: permission denied")
             return
+
+
+def prepare_run_dir(path: str | Path, *, clean: bool, command: str) -> Path:
+    """Check a run folder before any work; refuse or clean older run logs in it.
+
+    A folder whose ``runs/`` already holds run logs (``*.jsonl``) is refused, since new runs
+    would mix with them in every later ``compare``; with ``clean`` those logs and the report
+    files (:data:`RUN_DIR_OWN_FILES`) are removed first.  Other files are never touched.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        One line naming the folder and how many logs are there.
+    """
+    p = check_out_dir(path)
+    old = sorted((p / "runs").glob("*.jsonl")) if (p / "runs").is_dir() else []
+    if old and not clean:
+        raise ValueError(
+            f"{p / 'runs'} holds {len(old)} run log(s) of an earlier run; pass --clean to remove them "
+            f"(and the old report) or choose another --out (fuzzytrack {command})"
+        )
+    if clean:
+        for pattern in RUN_DIR_OWN_FILES:
+            for f in p.glob(pattern):
+                if f.is_file():
+                    f.unlink()
+    return p

@@ -54,6 +54,9 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--prefix", default="fis", help="C name prefix (default fis: fis_eval, fis_eval_n)")
     p.add_argument("--plot", action="store_true", help="also write DIR/error_heatmap.png")
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object: the report and the written files"
+    )
     p.set_defaults(func=run)
 
 
@@ -62,7 +65,9 @@ def run(args: argparse.Namespace) -> int:
     from codegen.generate import generate, parse_error_bound
     from codegen.grid import parse_grid
     from codegen.source import default_rules_file
+    from fuzzytrack.cli._options import check_out_dir
 
+    check_out_dir(args.out)
     grid = parse_grid(args.grid) if args.grid is not None else None
     bound = parse_error_bound(args.max_error) if args.max_error is not None else None
     rules = args.rules if args.rules is not None else default_rules_file()
@@ -77,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
         plot=args.plot,
     )
     rep = result.report
+    if args.json:
+        import json
+
+        print(json.dumps({**result.summary, "wrote": [str(f) for f in result.files]}))
+        return 0
     print(f"{rep.grid} grid, fit {rep.method}, {rep.table_bytes} table bytes -> {args.out}")
     print(f"{'output':<14}{'max error':>22}{'rms error':>22}{'plain bilinear max':>22}   worst at")
     base = {o.name: o for o in result.baseline.outputs}
@@ -89,4 +99,6 @@ def run(args: argparse.Namespace) -> int:
             f"{base[o.name].max_error:>12.5g} ({base[o.name].max_error_pct:5.2f} %)"
             f"   {names[0]}={w.inputs[0]:g} {names[1]}={w.inputs[1]:g}"
         )
+    for f in result.files:
+        print(f"wrote {f}")
     return 0

@@ -52,6 +52,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     p.add_argument("--no-vision", action="store_true", help="skip the vision-in-the-loop scenarios")
     p.add_argument("--no-analysis", action="store_true", help="skip the describing-function analysis")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--clean", action="store_true", help="remove the run logs and report of an earlier run in --out first"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object (metrics, claims, files)")
     p.set_defaults(func=run)
 
 
@@ -63,11 +67,13 @@ def run(args: argparse.Namespace) -> int:
 
     from fuzzytrack.analysis.compare import simulate_all, summarise_runs
     from fuzzytrack.analysis.report import format_table, setup_markdown, write_report
+    from fuzzytrack.cli._options import prepare_run_dir
     from fuzzytrack.robot.controllers import make_controller
     from fuzzytrack.sim.run import SimConfig
     from fuzzytrack.sim.scenarios import load_scenarios
 
     t0 = time.perf_counter()
+    prepare_run_dir(args.out, clean=args.clean, command="demo")
     scenarios = load_scenarios(args.scenarios)
     if args.scenario:
         unknown = [n for n in args.scenario if n not in scenarios]
@@ -122,6 +128,15 @@ def run(args: argparse.Namespace) -> int:
     files = write_report(cmp, out, preamble=setup_markdown(config, chosen, [c.name for c in controllers]))
     for note in notes:
         print(f"fuzzytrack demo: note: {note}", file=sys.stderr)
+    if args.json:
+        import json
+
+        from fuzzytrack.analysis.report import summary_json
+
+        summary = summary_json(cmp, files)
+        summary["wrote"] += [str(out / "runs" / f"{r.scenario}--{r.controller}.jsonl") for r in runs]
+        print(json.dumps(summary))
+        return 0
     print(format_table(cmp))
     held = sum(c.holds for c in cmp.claims)
     if cmp.claims:
@@ -130,5 +145,8 @@ def run(args: argparse.Namespace) -> int:
             f"holds on {held} of {len(cmp.claims)}"
         )
     print(f"({len(runs)} runs in {time.perf_counter() - t0:.1f} s; run logs in {out / 'runs'})")
+    for path in files.all[1:]:
+        print(f"wrote {path}")
+    print(f"wrote {len(runs)} run logs in {out / 'runs'}")
     print(files.markdown)
     return 0

@@ -39,8 +39,14 @@ NOTEBOOK_NAMES: tuple[str, ...] = (
 
 
 def default_notebook_dir() -> Path:
-    """``notebooks/`` of the source checkout this package runs from."""
-    return Path(__file__).resolve().parents[2] / "notebooks"
+    """``notebooks/`` of the source checkout this package runs from, else the copy an
+    installed wheel ships as ``fuzzytrack/_notebooks``."""
+    package = Path(__file__).resolve().parents[1]
+    checkout = package.parent / "notebooks"
+    shipped = package / "_notebooks"
+    if not (checkout / NOTEBOOK_NAMES[0]).is_file() and (shipped / NOTEBOOK_NAMES[0]).is_file():
+        return shipped
+    return checkout
 
 
 def jupyter_command(notebook_dir: Path, *, extra: list[str] | None = None) -> list[str]:

@@ -33,12 +33,34 @@ __all__ = [
     "ToolchainError",
     "find_gpsim",
     "find_toolchain",
+    "firmware_dir",
     "get_target",
     "pic_prefix",
 ]
 
-#: The firmware sources beside the ``fuzzytrack`` package in a checkout.
-FIRMWARE_DIR: Final = Path(__file__).resolve().parents[2] / "firmware"
+
+def firmware_dir() -> Path:
+    """The firmware source folder (with ``pic.mk`` and the ``Makefile``).
+
+    ``$FUZZYTRACK_FIRMWARE_DIR`` when set; else ``firmware/`` of the checkout this package
+    runs from; else the copy an installed wheel ships as ``fuzzytrack/_firmware`` (builds
+    then write ``build/`` inside it: point ``FUZZYTRACK_FIRMWARE_DIR`` at a copy when the
+    installation is read-only).  When none exists, the checkout's path is returned and
+    the builds say what is missing.
+    """
+    env = os.environ.get("FUZZYTRACK_FIRMWARE_DIR")
+    if env:
+        return Path(env)
+    package = Path(__file__).resolve().parents[1]
+    checkout = package.parent / "firmware"
+    shipped = package / "_firmware"
+    if not (checkout / "pic.mk").is_file() and (shipped / "pic.mk").is_file():
+        return shipped
+    return checkout
+
+
+#: The firmware sources: :func:`firmware_dir` when the package was imported.
+FIRMWARE_DIR: Final = firmware_dir()
 #: The command that installs the PIC toolchain (run from the repository root).
 INSTALL_COMMAND: Final = "bash firmware/toolchain/install.sh"
 #: Crystal of both boards (firmware/hal/pic/pic_board.h).

@@ -94,3 +94,55 @@ def test_opencv_log_lines_silenced_unless_debug() -> None:
     debug = {**env, "FUZZYTRACK_DEBUG": "1"}
     r = subprocess.run(args, capture_output=True, text=True, timeout=120, check=False, env=debug)
     assert "WARN" in r.stderr  # OpenCV's own lines, kept for debugging
+
+
+DEMO_SMALL = ["--scenario", "static_off_centre", "--controller", "crisp", "--no-analysis", "--quiet"]
+
+
+def test_demo_refuses_old_run_logs_cleans_with_clean_and_prints_json(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), *DEMO_SMALL]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[-1] == str(out / "report.md")
+    assert f"wrote {out / 'report.html'}" in lines and f"wrote {out / 'metrics.csv'}" in lines
+    stale = out / "runs" / "older--fuzzy.jsonl"
+    stale.write_text("{}\n")
+    mine = out / "notes.txt"
+    mine.write_text("keep me")
+    # Again into the same folder: refused before any simulation, nothing removed.
+    assert main(["demo", "--out", str(out), *DEMO_SMALL]) == 1
+    err = capsys.readouterr().err
+    assert "holds 2 run log(s) of an earlier run; pass --clean" in err and stale.is_file()
+    assert main(["demo", "--out", str(out), *DEMO_SMALL, "--clean", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert not stale.exists() and mine.read_text() == "keep me"  # only its own files go
+    assert summary["report"] == str(out / "report.md")
+    assert str(out / "runs" / "static_off_centre--crisp.jsonl") in summary["wrote"]
+    assert all(Path(p).is_file() for p in summary["wrote"])
+    run = summary["runs"][0]
+    assert run["scenario"] == "static_off_centre" and "time_to_acquire_s" in run["metrics"]
+    # A file where the folder should be is refused before any work.
+    assert main(["demo", "--out", str(mine), *DEMO_SMALL]) == 1
+    assert "is a file; expected a folder" in capsys.readouterr().err
+    # compare --json on the fresh logs: null for a missing metric, never NaN.
+    logs = sorted((out / "runs").glob("*.jsonl"))
+    assert main(["compare", *map(str, logs), "--out", str(tmp_path / "cmp"), "--json"]) == 0
+    text = capsys.readouterr().out
+    assert "NaN" not in text and json.loads(text)["runs"][0]["controller"] == "crisp"
+
+
+def test_codegen_json_and_wrote_lines(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["codegen", "--grid", "5x5", "--fit", "sample", "--out", str(tmp_path / "t")]) == 0
+    out = capsys.readouterr().out
+    assert (
+        f"wrote {tmp_path / 't' / 'fuzzy_tables.c'}" in out
+        and f"wrote {tmp_path / 't' / 'report.json'}" in out
+    )
+    assert main(["codegen", "--grid", "5x5", "--fit", "sample", "--out", str(tmp_path / "t"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["table_bytes"] > 0 and str(tmp_path / "t" / "fuzzy_tables.h") in d["wrote"]
+    (tmp_path / "f").write_text("x")
+    assert main(["codegen", "--out", str(tmp_path / "f")]) == 1
+    assert "is a file" in capsys.readouterr().err
