@@ -7,7 +7,7 @@ dependencies (``--no-deps``); those come from this interpreter's site-packages t
 ``.pth`` line (the effect of ``--system-site-packages``, without a network), and that
 folder's own ``.pth`` files (the checkout's editable install) are not processed, so
 ``fuzzytrack`` is imported from the wheel only.  About a minute on a shared 2-core machine,
-plus the demo.
+plus the demo (measured: 2.8-3.4 min for the whole file on the loaded shared machine).
 """
 
 from __future__ import annotations
@@ -106,4 +106,4 @@ def test_installed_firmware_build(installed: Path, tmp_path: Path) -> None:
     )
     assert r.returncode == 0, r.stderr[-2000:]
     result = json.loads(r.stdout)
-    assert result["flash_words"] > 500 and str(installed.parent) in result["hex_path"]
+    assert result["flash_words"] > 500 and str(installed.parent) in result["hex"]
