@@ -63,7 +63,6 @@ def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack demo``."""
     import sys
     import time
-    from pathlib import Path
 
     from fuzzytrack.analysis.compare import simulate_all, summarise_runs
     from fuzzytrack.analysis.report import format_table, setup_markdown, write_report
@@ -73,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
     from fuzzytrack.sim.scenarios import load_scenarios
 
     t0 = time.perf_counter()
-    prepare_run_dir(args.out, clean=args.clean, command="demo")
     scenarios = load_scenarios(args.scenarios)
     if args.scenario:
         unknown = [n for n in args.scenario if n not in scenarios]
@@ -102,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
             chosen = [s for s in chosen if not s.vision]
     if not chosen or not controllers:
         raise ValueError("nothing to run: no scenario or no controller left")
-    out = Path(args.out)
+    # After the cheap checks of the arguments, before any simulation.
+    out = prepare_run_dir(args.out, clean=args.clean, command="demo")
     config = SimConfig()
     runs = simulate_all(
         chosen,
