@@ -35,4 +35,12 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "notebooks": ("fuzzytrack notebooks --html notebooks-html",),
     "log": ("fuzzytrack log export run.jsonl --csv run.csv",),
     "log export": ("fuzzytrack log export run.jsonl --csv run.csv",),
+    "experiment": ("fuzzytrack experiment run fuzzytrack/sim/data/experiment.toml --out exp --seeds 5",),
+    "experiment run": (
+        "fuzzytrack experiment run fuzzytrack/sim/data/experiment.toml --out exp --split test --seeds 20",
+    ),
+    "experiment report": ("fuzzytrack experiment report exp",),
+    "experiment fit-dropout": (
+        "fuzzytrack experiment fit-dropout track-video.jsonl --ball-free shared-video",
+    ),
 }
