@@ -15,12 +15,29 @@ from vision.registry import DETECTOR_NAMES as DETECTOR_CHOICES
 
 __all__ = [
     "DETECTOR_CHOICES",
+    "ENGINE_CHOICES",
     "RULES_HELP",
     "HelpFormatter",
+    "add_engine_option",
     "check_out_dir",
     "check_out_file",
     "prepare_run_dir",
 ]
+
+#: ``--engine`` choices: :data:`fuzzy.fuzzycontroller.ENGINES` (written out: no numpy at --help).
+ENGINE_CHOICES: tuple[str, ...] = ("fuzzytrack", "skfuzzy")
+
+
+def add_engine_option(p: argparse.ArgumentParser) -> None:
+    """``--engine``: who evaluates the fuzzy controller's rule base."""
+    p.add_argument(
+        "--engine",
+        choices=ENGINE_CHOICES,
+        default="fuzzytrack",
+        help="inference engine of the fuzzy controller: fuzzytrack's, or scikit-fuzzy's own "
+        "compute() (slow, a cross-check; the controller is then named fuzzy-skfuzzy in logs and reports)",
+    )
+
 
 #: What every rule-base argument accepts: ``fuzzy.load`` reads all of it (``FILE.py:NAME``
 #: runs the Python file and converts its ControlSystem ``NAME``; see :mod:`fuzzy.io`).

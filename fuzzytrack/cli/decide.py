@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from fuzzytrack.cli._options import RULES_HELP
+from fuzzytrack.cli._options import RULES_HELP, add_engine_option
 from fuzzytrack.robot.controllers import CONTROLLER_NAMES
 
 
@@ -34,12 +34,15 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--no-ball", action="store_true", help="no ball in view (search)")
     p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy or fuzzy-fixed")
+    add_engine_option(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack decide``."""
-    from fuzzytrack.robot.controllers import controller_spec, make_controller
+    from fuzzytrack.robot.controllers import controller_spec, make_controller, with_engine
+
+    args.controller = with_engine(args.controller, args.engine)
 
     if args.rules is not None and not controller_spec(args.controller).uses_rules:
         raise ValueError(
@@ -48,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     controller = make_controller(args.controller, rules=args.rules)
     decision = controller.decide(args.x_offset, args.box_size, not args.no_ball)
     out: dict[str, Any] = {
-        "controller": args.controller,
+        "controller": controller.name,
         "command": decision.command,
         "left_rate": decision.left_rate,
         "right_rate": decision.right_rate,

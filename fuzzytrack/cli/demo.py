@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from fuzzytrack.cli._options import RULES_HELP
+from fuzzytrack.cli._options import RULES_HELP, add_engine_option
 
 __all__ = ["DEFAULT_CONTROLLERS", "register", "run"]
 
@@ -49,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
         metavar="FILE",
         help=f"{RULES_HELP}, for fuzzy and fuzzy-fixed (default: the packaged rule base)",
     )
+    add_engine_option(p)
     p.add_argument("--no-vision", action="store_true", help="skip the vision-in-the-loop scenarios")
     p.add_argument("--no-analysis", action="store_true", help="skip the describing-function analysis")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from fuzzytrack.analysis.compare import simulate_all, summarise_runs
     from fuzzytrack.analysis.report import format_table, setup_markdown, write_report
     from fuzzytrack.cli._options import prepare_run_dir
-    from fuzzytrack.robot.controllers import make_controller
+    from fuzzytrack.robot.controllers import make_controller, with_engine
     from fuzzytrack.sim.run import SimConfig
     from fuzzytrack.sim.scenarios import load_scenarios
 
@@ -80,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
         scenarios = {n: scenarios[n] for n in args.scenario}
     notes: list[str] = []
     wanted = args.controller or list(DEFAULT_CONTROLLERS)
+    if args.engine != "fuzzytrack":  # the fuzzy controller on another engine; the others as they are
+        wanted = [with_engine(n, args.engine) if n == "fuzzy" else n for n in wanted]
     controllers = []
     for name in wanted:
         try:

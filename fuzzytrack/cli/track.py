@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fuzzytrack.cli._options import DETECTOR_CHOICES, RULES_HELP
+from fuzzytrack.cli._options import DETECTOR_CHOICES, RULES_HELP, add_engine_option
 from fuzzytrack.robot.controllers import CONTROLLER_NAMES
 
 
@@ -31,6 +31,7 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--controller", choices=CONTROLLER_NAMES, default="crisp")
     p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy or fuzzy-fixed")
+    add_engine_option(p)
     p.add_argument("--on-chip", action="store_true", help="send measurement frames; the PIC decides")
     p.add_argument("--log", required=True, metavar="FILE", help="run log to write (JSON Lines)")
     p.add_argument("--display", action="store_true", help="show the frames with the detection (needs a GUI)")
@@ -108,12 +109,16 @@ def run(args: argparse.Namespace) -> int:
 
     from fuzzytrack.cli import CliError
     from fuzzytrack.robot.backends.host import HostFirmware
-    from fuzzytrack.robot.controllers import controller_spec, make_controller
+    from fuzzytrack.robot.controllers import controller_spec, make_controller, with_engine
     from fuzzytrack.robot.link import SerialLink
     from fuzzytrack.robot.track import default_mode, run_track
     from fuzzytrack.robot.virtual import VirtualRobot
     from vision.sources import open_source
 
+    try:
+        args.controller = with_engine(args.controller, args.engine)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
     if args.rules is not None and not controller_spec(args.controller).uses_rules:
         raise CliError(
             f"--rules applies only to controllers built from rules, not --controller {args.controller}"

@@ -8,7 +8,10 @@ decide, compare, demo) and the benchmarks build controllers through
 * ``crisp``: the paper's threshold rule (:class:`fuzzy.crisp.CrispController`);
 * ``fuzzy``: the fuzzy inference system (:class:`fuzzy.fuzzycontroller.FuzzyController`);
 * ``fuzzy-fixed``: the codegen fixed-point model of the PIC tables
-  (:class:`codegen.controller.FixedPointController`).
+  (:class:`codegen.controller.FixedPointController`);
+* ``fuzzy-skfuzzy``: the fuzzy controller evaluated by scikit-fuzzy's own ``compute()``
+  (``FuzzyController(engine="skfuzzy")``; slow, a cross-check), what ``--engine skfuzzy``
+  makes of ``fuzzy`` (:func:`with_engine`).
 
 Factories import their controller lazily, so importing the registry (for the CLI's
 ``--controller`` choices) loads neither numpy nor scikit-fuzzy.
@@ -31,6 +34,7 @@ __all__ = [
     "controller_spec",
     "make_controller",
     "register_controller",
+    "with_engine",
 ]
 
 
@@ -128,6 +132,33 @@ def _fuzzy(rules: str | Path | None) -> Controller:
     return FuzzyController.from_file(rules) if rules is not None else FuzzyController()
 
 
+def _fuzzy_skfuzzy(rules: str | Path | None) -> Controller:
+    from fuzzy.fuzzycontroller import FuzzyController
+
+    if rules is not None:
+        return FuzzyController.from_file(rules, engine="skfuzzy")
+    return FuzzyController(engine="skfuzzy")
+
+
+def with_engine(name: str, engine: str) -> str:
+    """The registered name of controller ``name`` on inference engine ``engine`` (``--engine``).
+
+    ``("fuzzy", "skfuzzy")`` is ``fuzzy-skfuzzy``; the ``fuzzytrack`` engine keeps the name.
+
+    Raises
+    ------
+    ValueError
+        ``skfuzzy`` for a controller that is not the fuzzy one, or an unknown engine.
+    """
+    if engine == "fuzzytrack":
+        return name
+    if engine != "skfuzzy":
+        raise ValueError(f"unknown engine {engine!r}; expected fuzzytrack or skfuzzy")
+    if name not in ("fuzzy", "fuzzy-skfuzzy"):
+        raise ValueError(f"--engine skfuzzy applies only to the fuzzy controller, not {name!r}")
+    return "fuzzy-skfuzzy"
+
+
 def _fuzzy_fixed(rules: str | Path | None) -> Controller:
     from codegen.controller import FixedPointController
 
@@ -139,6 +170,12 @@ register_controller("fuzzy", _fuzzy, uses_rules=True, summary="the fuzzy inferen
 register_controller(
     "fuzzy-fixed", _fuzzy_fixed, uses_rules=True, summary="the PIC tables' fixed-point model (codegen)"
 )
+register_controller(
+    "fuzzy-skfuzzy",
+    _fuzzy_skfuzzy,
+    uses_rules=True,
+    summary="the fuzzy inference system evaluated by scikit-fuzzy (slow; a cross-check)",
+)
 
-#: The built-in names (``--controller`` choices): ``("crisp", "fuzzy", "fuzzy-fixed")``.
+#: The built-in names (``--controller`` choices): ``("crisp", "fuzzy", "fuzzy-fixed", "fuzzy-skfuzzy")``.
 CONTROLLER_NAMES: tuple[str, ...] = controller_names()

@@ -24,9 +24,14 @@ from fuzzytrack.robot.controllers import (
 
 
 def test_builtin_names_and_classes() -> None:
-    """crisp, fuzzy and fuzzy-fixed (the codegen model) all come from the one registry."""
-    assert CONTROLLER_NAMES == ("crisp", "fuzzy", "fuzzy-fixed")
-    classes = {"crisp": CrispController, "fuzzy": FuzzyController, "fuzzy-fixed": FixedPointController}
+    """crisp, fuzzy, fuzzy-fixed (the codegen model) and fuzzy-skfuzzy all come from the one registry."""
+    assert CONTROLLER_NAMES == ("crisp", "fuzzy", "fuzzy-fixed", "fuzzy-skfuzzy")
+    classes = {
+        "crisp": CrispController,
+        "fuzzy": FuzzyController,
+        "fuzzy-fixed": FixedPointController,
+        "fuzzy-skfuzzy": FuzzyController,
+    }
     for name in CONTROLLER_NAMES:
         ctl = make_controller(name)
         assert isinstance(ctl, classes[name]) and ctl.name == name
@@ -34,7 +39,8 @@ def test_builtin_names_and_classes() -> None:
 
 def test_unknown_name_lists_every_registered_one() -> None:
     with pytest.raises(
-        ValueError, match="unknown controller 'linear'; expected one of crisp, fuzzy, fuzzy-fixed"
+        ValueError,
+        match="unknown controller 'linear'; expected one of crisp, fuzzy, fuzzy-fixed, fuzzy-skfuzzy",
     ):
         make_controller("linear")
 
