@@ -106,3 +106,7 @@ BATCH_VS_REFERENCE_M = 1e-9
 #: Commanded rates of the two simulators (same controller arithmetic; the fuzzy engine's
 #: array path may differ from its scalar path in the last bit).
 BATCH_VS_REFERENCE_RATE = 1e-12
+
+#: Real-log metrics on hand-made logs: the known answers are sums of a few exact decimals,
+#: equal up to float rounding.
+REAL_LOG_METRIC_TOL = 1e-9

@@ -1,8 +1,9 @@
-"""``fuzzytrack compare LOG... --out DIR``: metrics of simulated logs, open-loop replay of real ones."""
+"""``fuzzytrack compare LOG... --out DIR``: simulated logs' metrics, real runs closed loop, or a replay."""
 
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 __all__ = ["register", "run"]
 
@@ -11,13 +12,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     """Add the ``compare`` subcommand."""
     p = sub.add_parser(
         "compare",
-        help="compare crisp and fuzzy on run logs and write a report",
+        help="compare controllers on run logs and write a report",
         description=(
             "Read run logs (from `fuzzytrack demo` or `fuzzytrack track`). Simulated logs get the "
-            "closed-loop metrics and the claim check; real logs are replayed open loop through the crisp "
-            "and the fuzzy controller (agreement matrix, where they differ, smoothness). Writes "
-            "DIR/report.md, DIR/report.html, DIR/metrics.csv and PNG plots, prints the metrics table, "
-            "and prints the report's path last."
+            "closed-loop metrics and the claim check. Real logs (no ground truth) are compared as the "
+            "closed-loop runs they are: image-domain metrics from the logged detections and rates, each "
+            "with a block-bootstrap 95 %% CI, paired by segment when the runs share a source, and the "
+            "gaps of each log; --replay instead replays every logged detection open loop through the "
+            "crisp and the fuzzy controller. Writes DIR/report.md, DIR/report.html, DIR/metrics.csv and "
+            "PNG plots, prints the metrics table, and prints the report's path last."
         ),
     )
     p.add_argument("logs", nargs="+", metavar="LOG", help="run log (.jsonl)")
@@ -26,22 +29,116 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     p.add_argument(
         "--json", action="store_true", help="print one JSON object (metrics, claims, replays, files)"
     )
+    p.add_argument(
+        "--replay", action="store_true", help="replay real logs open loop through the controllers instead"
+    )
+    p.add_argument(
+        "--segment-s",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="segment length for runs that share a script (default 5)",
+    )
+    p.add_argument(
+        "--shared-script",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the real runs follow the same script (default: when every log names the same source file)",
+    )
     p.set_defaults(func=run)
+
+
+def _is_simulated(path: str) -> bool:
+    from fuzzytrack.analysis.realruns import read_real_log
+
+    log = read_real_log(path)
+    return log.header.scenario is not None and all(r.truth is not None for r in log.records)
+
+
+def _num(v: float) -> float | None:
+    return None if v != v else v  # strict JSON: NaN is null
+
+
+def _real_json(real: Any, files: Any) -> dict[str, Any]:
+    from dataclasses import asdict
+
+    return {
+        "runs": [
+            {
+                **asdict(r.facts),
+                "metrics": {
+                    k: {"estimate": _num(iv.estimate), "ci_low": _num(iv.ci_low), "ci_high": _num(iv.ci_high)}
+                    for k, iv in r.metrics.items()
+                },
+                "acquisitions": r.acquisitions,
+                "censored": r.censored,
+                "gaps": [asdict(g) for g in r.gaps],
+            }
+            for r in real.runs
+        ],
+        "paired": [
+            {
+                "base": p.base,
+                "other": p.other,
+                "metric": p.metric,
+                "difference": _num(p.difference.estimate),
+                "ci_low": _num(p.difference.ci_low),
+                "ci_high": _num(p.difference.ci_high),
+                "segments": p.segments,
+            }
+            for p in real.paired
+        ],
+        "files": [str(p) for p in (files.markdown, files.html, files.csv, *files.plots)],
+    }
+
+
+def _run_real(args: argparse.Namespace) -> int:
+    from fuzzytrack.analysis.realreport import format_real_table, write_real_report
+    from fuzzytrack.analysis.realruns import LogSettings, compare_real_logs
+
+    real = compare_real_logs(
+        args.logs, settings=LogSettings(segment_s=args.segment_s), shared_script=args.shared_script
+    )
+    files = write_real_report(real, args.out)
+    if args.json:
+        import json
+
+        print(json.dumps(_real_json(real, files)))
+        return 0
+    print(format_real_table(real))
+    for r in real.runs:
+        for g in r.gaps:
+            print(f"{r.facts.log}: {g.describe()}")
+    for path in (files.html, files.csv, *files.plots):
+        print(f"wrote {path}")
+    print(files.markdown)
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack compare``."""
     from pathlib import Path
 
-    from fuzzytrack.analysis.compare import compare_logs
-    from fuzzytrack.analysis.report import format_table, write_report
     from fuzzytrack.cli._options import check_out_dir
-    from fuzzytrack.robot.controllers import make_controller
 
     check_out_dir(args.out)
     for p in args.logs:
         if not Path(p).is_file():
             raise ValueError(f"{p}: no such run log")
+    if args.segment_s <= 0:
+        raise ValueError(f"--segment-s must be positive, got {args.segment_s:g}")
+    simulated = [_is_simulated(p) for p in args.logs]
+    if not args.replay and not any(simulated):
+        return _run_real(args)
+    if not args.replay and not all(simulated):
+        mixed = ", ".join(p for p, s in zip(args.logs, simulated, strict=True) if not s)
+        raise ValueError(
+            f"{mixed}: real run log(s) mixed with simulated ones; compare them separately (or use --replay)"
+        )
+
+    from fuzzytrack.analysis.compare import compare_logs
+    from fuzzytrack.analysis.report import format_table, write_report
+    from fuzzytrack.robot.controllers import make_controller
 
     # make_controller ignores rules for crisp; an empty --rules means the packaged rule base.
     cmp = compare_logs(args.logs, make=lambda name: make_controller(name, rules=args.rules or None))

@@ -226,7 +226,7 @@ def test_compare_cli_simulated_and_real(sim_runs, tmp_path: Path, capsys: pytest
     _, folder = sim_runs
     real = _real_log(tmp_path / "real.jsonl")
     crisp_logs = sorted(folder.glob("*--crisp.jsonl"))
-    code = main(["compare", *map(str, crisp_logs), str(real), "--out", str(tmp_path / "out")])
+    code = main(["compare", *map(str, crisp_logs), str(real), "--replay", "--out", str(tmp_path / "out")])
     out = capsys.readouterr()
     if code == 1 and "needs the fuzzy controller" in out.err:
         pytest.skip("replaying a real log needs fuzzy.FuzzyController (issue 4): " + out.err.strip())
