@@ -88,7 +88,8 @@ def _real_json(real: Any, files: Any) -> dict[str, Any]:
             }
             for p in real.paired
         ],
-        "files": [str(p) for p in (files.markdown, files.html, files.csv, *files.plots)],
+        "report": str(files.markdown),
+        "wrote": [str(p) for p in (files.markdown, files.html, files.csv, *files.plots)],
     }
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -237,6 +238,10 @@ def test_shared_video_pair_report_gives_every_figure_a_ci(
     out = tmp_path / "rep"
     assert main(["compare", *map(str, shared_video_logs), "--out", str(out)]) == 0
     capsys.readouterr()
+    assert main(["compare", *map(str, shared_video_logs), "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["report"] == str(out / "report.md") and len(summary["runs"]) == 2
+    assert all(None not in m.values() for r in summary["runs"] for m in r["metrics"].values())
     cmp = compare_real_logs(shared_video_logs)
     assert [r.facts.controller for r in cmp.runs] == ["crisp", "fuzzy"] and cmp.shared_script
     for r in cmp.runs:
