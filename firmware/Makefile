@@ -37,6 +37,12 @@ FIS_SRC := $(FIS_TABLES_SRC)
 FIS_KIND := tables
 endif
 FIS_DEFS := -DFWHOST_FIS_$(FIS_KIND)=1
+# The identify reply names the tables: the first 4 bytes of sha256(fuzzy_tables.c
+# or the test double), which the host side computes the same way.
+TABLES_HASH := $(shell sha256sum $(FIS_SRC) | cut -c1-8)
+# FRAMED_ONLY=1: legacy bytes are ignored from reset (PROTOCOL.md, "Framed-only mode").
+FRAMED_ONLY ?= 0
+FW_DEFS := -DFW_TABLES_HASH=0x$(TABLES_HASH)UL -DFW_FRAMED_ONLY=$(FRAMED_ONLY)
 
 .PHONY: all host-test host-lib host-clean fis-kind
 .DEFAULT_GOAL := $(if $(TARGET),pic,host-lib)
@@ -61,15 +67,21 @@ FORCE:
 # Unit tests: sanitizers on, every warning an error.
 $(HOST_BUILD)/test_fw: tests/test_fw.c $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) | $(HOST_BUILD)
 	@if [ "$(FIS_KIND)" = double ]; then echo "note: no $(TABLES)/fuzzy_tables.c: host tests use the test double tests/fis_eval_double.c"; fi
-	$(HOST_CC) $(HOST_WARN) -O1 -g $(SAN) $(HOST_INC) $(FIS_DEFS) -o $@ tests/test_fw.c $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
+	$(HOST_CC) $(HOST_WARN) -O1 -g $(SAN) $(HOST_INC) $(FIS_DEFS) $(FW_DEFS) -o $@ tests/test_fw.c $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
 
-host-test: $(HOST_BUILD)/test_fw
+# The same tests against a framed-only build (FW_FRAMED_ONLY=1): the vectors with
+# legacy bytes do not apply; test_fw runs its framed-only checks instead.
+$(HOST_BUILD)/test_fw_framed: tests/test_fw.c $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) | $(HOST_BUILD)
+	$(HOST_CC) $(HOST_WARN) -O1 -g $(SAN) $(HOST_INC) $(FIS_DEFS) -DFW_TABLES_HASH=0x$(TABLES_HASH)UL -DFW_FRAMED_ONLY=1 -o $@ tests/test_fw.c $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
+
+host-test: $(HOST_BUILD)/test_fw $(HOST_BUILD)/test_fw_framed
 	$(HOST_BUILD)/test_fw protocol/vectors.txt
+	$(HOST_BUILD)/test_fw_framed --framed-only
 
 # Shared library for ctypes (no sanitizers: they would need preloading into Python).
 $(HOST_BUILD)/libfwhost.so: $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) | $(HOST_BUILD)
 	@if [ "$(FIS_KIND)" = double ]; then echo "warning: no $(TABLES)/fuzzy_tables.c: libfwhost.so links the TEST DOUBLE of fis_eval (tests/fis_eval_double.c), not a fuzzy controller"; fi
-	$(HOST_CC) $(HOST_WARN) -O2 -fPIC -shared $(HOST_INC) $(FIS_DEFS) -o $@ $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
+	$(HOST_CC) $(HOST_WARN) -O2 -fPIC -shared $(HOST_INC) $(FIS_DEFS) $(FW_DEFS) -o $@ $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
 	echo $(FIS_KIND) > $(HOST_BUILD)/libfwhost.fis
 
 host-lib: $(HOST_BUILD)/libfwhost.so

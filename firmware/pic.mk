@@ -4,6 +4,7 @@
 #   make -C firmware TARGET=16f877a            # -> build/16f877a/fw.hex (+ fw.cod, fw.map)
 #   make -C firmware TARGET=18f4550 TABLES=dir # fuzzy tables from dir/fuzzy_tables.{h,c}
 #   make -C firmware TARGET=16f877a BENCH=1    # -> build/16f877a-bench/fw.hex (cycle bench)
+#   make -C firmware TARGET=16f877a FRAMED_ONLY=1  # -> build/16f877a-framed/ (legacy bytes ignored)
 #   make -C firmware pic-all                   # both targets
 #   make -C firmware pic-clean
 #
@@ -34,12 +35,15 @@ else
 PIC_ARCH :=
 endif
 
+FRAMED_ONLY ?= 0
+PIC_FRAMED_SUFFIX := $(if $(filter 1,$(FRAMED_ONLY)),-framed,)
+
 ifeq ($(BENCH),1)
-PIC_BUILD := build/$(PIC_TARGET)-bench
+PIC_BUILD := build/$(PIC_TARGET)-bench$(PIC_FRAMED_SUFFIX)
 PIC_MAIN := hal/pic/bench_pic.c
 PIC_DEFS := -DFUZZYTRACK_BENCH=1
 else
-PIC_BUILD := build/$(PIC_TARGET)
+PIC_BUILD := build/$(PIC_TARGET)$(PIC_FRAMED_SUFFIX)
 PIC_MAIN := hal/pic/main_pic.c
 PIC_DEFS :=
 endif
@@ -63,7 +67,11 @@ PIC_HEADERS := $(wildcard include/*.h src/*.h hal/pic/*.h $(TABLES)/*.h)
 # wrappers, unused on the chip). pic_fis_ram.h (pre-included): the
 # interpolation's state at fixed addresses (FIS_RAM_AT).
 PIC_FIS_RAM := --include hal/pic/pic_fis_ram.h
-PIC_CFLAGS := $(PIC_ARCH) --use-non-free --std-c99 -Wa,-w1 $(PIC_DEFS) '-DHAL_TARGET_PINS="pic_pins.h"' \
+# The identify reply's tables hash: first 4 bytes of sha256(fuzzy_tables.c)
+# (PROTOCOL.md); FRAMED_ONLY=1 builds a chip that ignores legacy bytes from reset.
+PIC_TABLES_HASH := $(shell sha256sum $(PIC_TABLE_SRCS) 2>/dev/null | cut -c1-8)
+PIC_FW_DEFS := -DFW_TABLES_HASH=0x$(if $(PIC_TABLES_HASH),$(PIC_TABLES_HASH),0)UL -DFW_FRAMED_ONLY=$(if $(filter 1,$(FRAMED_ONLY)),1,0)
+PIC_CFLAGS := $(PIC_ARCH) --use-non-free --std-c99 -Wa,-w1 $(PIC_DEFS) $(PIC_FW_DEFS) '-DHAL_TARGET_PINS="pic_pins.h"' \
 	-DFIS_EVAL_Q_ONLY $(PIC_FIS_RAM) \
 	-Iinclude -Isrc -I$(TABLES) -Ihal/pic $(PIC_EXTRA_CFLAGS)
 # -Wl,-m: gplink writes fw.map (section sizes, symbol addresses).
@@ -122,4 +130,4 @@ $(PIC_BUILD)/obj:
 	mkdir -p $@
 
 pic-clean:
-	rm -rf $(addprefix build/,$(PIC_TARGETS) $(addsuffix -bench,$(PIC_TARGETS)))
+	rm -rf $(addprefix build/,$(PIC_TARGETS) $(addsuffix -bench,$(PIC_TARGETS)) $(addsuffix -framed,$(PIC_TARGETS)) $(addsuffix -bench-framed,$(PIC_TARGETS)))

@@ -52,6 +52,13 @@ void hal_step(uint8_t motor, uint8_t level);
 void hal_dir(uint8_t motor, uint8_t level);
 #endif
 
+/* The drivers' OUTPUT ENABLE (both UCN5804Bs): on nonzero = outputs driven,
+ * 0 = released (coils off). Called from app_tick() (interrupt) and once from
+ * stepper_init() before interrupts run; a pin macro on the PIC. */
+#ifndef hal_enable
+void hal_enable(uint8_t on);
+#endif
+
 /* Switch one of the two red LEDs (0 or 1). A target may make it a macro
  * too (HAL_TARGET_PINS): the callers pass constants. */
 #ifndef hal_led

@@ -28,8 +28,11 @@ void app_rx_byte(uint8_t b);
 void app_tick(void);
 void app_poll(void);
 
-/* Ramp ticks (2 ms) since the current frame's sync byte, saturating at 255
- * (ISR counts, main loop clears; not volatile, see watchdog.h). */
-FW_AT(FW_RAM_APP_FRAME_AGE) extern uint8_t app_frame_age;
+/* Ramp ticks (2 ms) since the current frame's sync byte, and since the last
+ * received byte, saturating at 255: the ISR counts, the main loop clears.
+ * volatile: shared with the interrupt, so every access is a real load or
+ * store in program order. */
+FW_AT(FW_RAM_APP_FRAME_AGE) extern volatile uint8_t app_frame_age;
+FW_AT(FW_RAM_APP_RX_IDLE) extern volatile uint8_t app_rx_idle;
 
 #endif /* FUZZYTRACK_APP_H */

@@ -8,8 +8,11 @@
  * selects it only when it changes. So every global of the portable logic and
  * of the PIC HAL sits at a fixed address in bank 0 (0x20..0x6F), the bank of
  * the registers the hot paths use (PORTB, PIR1, RCSTA, RCREG, TXREG); that
- * removed about 600 of the 16F877A's 2,048 program words (firmware/README.md,
- * "Resources"). gplink rejects two variables at one address ("More absolute
+ * removed about 600 program words, which keeps the image inside the first of
+ * the 16F877A's four 2,048-word program pages (8,192 words in all; the budget
+ * this firmware keeps, firmware/README.md "Resources"). The 16F877A has 368
+ * bytes of RAM in four banks; bank 0 holds 80 general-purpose bytes
+ * (0x20..0x6F) plus 16 shared with the other banks (0x70..0x7F). gplink rejects two variables at one address ("More absolute
  * sections use same address"), and the static checks below keep the map
  * inside bank 0. SDCC's own temporaries and the generated tables' stay
  * relocatable (the linker puts them in the other banks).
@@ -69,7 +72,21 @@
 #define FW_RAM_APP_RFLAGS 0x3E
 /* protocol.c, the parser's input byte */
 #define FW_RAM_PROTO_IN 0x3F
+/* protocol.c, the re-scan queue */
+#define FW_RAM_PROTO_RS_POS 0x40
+#define FW_RAM_PROTO_RS_END 0x41
+/* app.c */
+#define FW_RAM_APP_RX_IDLE 0x42
+#define FW_RAM_APP_MODE 0x43
+#define FW_RAM_APP_LEGACY_OK 0x44
+/* stepper.c, the drivers' output-enable timer */
+#define FW_RAM_STEP_OE_IDLE 0x45
 /* First address free for the hardware layer (hal/pic/pic_board.h). */
-#define FW_RAM_HAL_FIRST 0x40
+#define FW_RAM_HAL_FIRST 0x46
+
+/* protocol.c: the frame bytes kept for a re-scan (PROTO_BUF_LEN = 8), in
+ * bank 1: reached only through FSR/INDF (an array), where IRP = 0 covers
+ * banks 0 and 1, so its bank costs no bank select. */
+#define FW_RAM_PROTO_BUF 0xA0
 
 #endif /* FUZZYTRACK_FW_RAM_H */

@@ -1,10 +1,13 @@
 /*
- * protocol.h - chip side of the serial protocol (firmware/PROTOCOL.md):
- * CRC-8, the byte-at-a-time frame parser with its error counters, and the
- * byte values of the legacy commands and frame fields.
+ * protocol.h - chip side of the serial protocol (firmware/PROTOCOL.md,
+ * version 2): CRC-8, the byte-at-a-time frame parser with its error counters,
+ * and the byte values of the legacy commands and frame fields.
  *
- * The parser keeps no frame buffer: it updates the CRC as the bytes arrive
- * and keeps only the fields (type, seq, three payload bytes).
+ * The parser updates the CRC as the bytes arrive and keeps the fields (type,
+ * seq, three payload bytes); it also keeps the bytes of the frame being
+ * received (proto_buf, at most 7), so that a rejected frame's bytes after its
+ * sync are scanned again for a sync: a frame cut short by lost bytes does not
+ * swallow the valid frame right behind it.
  */
 #ifndef FUZZYTRACK_PROTOCOL_H
 #define FUZZYTRACK_PROTOCOL_H
@@ -17,9 +20,53 @@
 #define PROTO_REPLY_SYNC 0x5Au
 #define PROTO_TYPE_MEASUREMENT 0x01u
 #define PROTO_TYPE_RATES 0x02u
+#define PROTO_TYPE_COMMAND 0x03u /* a legacy letter inside a CRC'd frame */
+#define PROTO_TYPE_HELLO 0x04u   /* identify request; answered by an identify reply */
 #define PROTO_MEASUREMENT_LEN 7u
 #define PROTO_RATES_LEN 6u
+#define PROTO_COMMAND_LEN 5u
+#define PROTO_HELLO_LEN 5u
 #define PROTO_REPLY_LEN 9u
+#define PROTO_IDENTIFY_LEN 11u
+#define PROTO_BUF_LEN 8u /* >= the longest frame, a power of two */
+
+/* Protocol version named by the identify reply. Version 1 was the paper's
+ * bytes plus measurement and rate frames; 2 adds command and hello frames,
+ * the identify reply, framed-only mode, the legacy gap rule and the re-scan
+ * of rejected frames. */
+#define PROTO_VERSION 2u
+
+/* Identify reply: byte 2 is 'I' (never a command letter or 0, so a host
+ * tells it from a status reply), byte 3 the firmware id. */
+#define PROTO_IDENTIFY_MARK 0x49u
+#if defined(__SDCC_pic14)
+#define PROTO_FIRMWARE_ID 0xF1u /* fuzzytrack firmware on the PIC16F877A */
+#elif defined(__SDCC_pic16) || defined(__XC8)
+#define PROTO_FIRMWARE_ID 0xF2u /* ... on the PIC18F4550 */
+#else
+#define PROTO_FIRMWARE_ID 0xF0u /* ... the host build (libfwhost, tests) */
+#endif
+
+/* The first 4 bytes of the sha256 of the fuzzy_tables.c the image was built
+ * with (the Makefile and pic.mk pass it); the identify reply carries it so a
+ * host can tell which tables the chip runs. */
+#ifndef FW_TABLES_HASH
+#error "protocol.h: FW_TABLES_HASH (first 4 bytes of sha256 of fuzzy_tables.c) must be defined by the build"
+#endif
+
+/* Hello frame mode byte and identify reply mode byte. */
+#define PROTO_HELLO_FRAMED_ONLY 0x01u  /* hello: ignore legacy bytes from now until reset */
+#define PROTO_MODE_FRAMED_ONLY 0x01u   /* identify: legacy bytes are ignored now */
+#define PROTO_MODE_BUILT_FRAMED 0x02u  /* identify: built framed-only (FW_FRAMED_ONLY) */
+
+/* A legacy byte is executed only when the line was idle for at least this
+ * many ramp-tick boundaries before it (2 -> the byte came more than 2 ms,
+ * two byte times at 9600 baud, after the previous one; at least 4 ms is
+ * always enough), or when the byte before it was an executed legacy byte.
+ * Bytes inside a frame follow each other at the line rate (1.04 ms), so the
+ * payload of a frame whose sync was lost or which was rejected is never
+ * executed as a command. */
+#define PROTO_LEGACY_GAP_RAMP_TICKS 2u
 
 /* CRC-8/SMBUS: polynomial x^8 + x^2 + x + 1 (0x07), init 0, no reflection, no
  * final XOR; check value crc("123456789") = 0xF4. */
@@ -50,6 +97,8 @@
 #define PROTO_EV_BYTE 2u   /* a byte outside a frame, not a sync (a legacy command or junk: the
                             * caller decides and counts junk with proto_rx_dropped++); in proto_seq */
 #define PROTO_EV_FRAME 3u  /* a frame with a good CRC; fields in proto_type, proto_seq, proto_arg0..2 */
+#define PROTO_EV_REJECT 4u /* a frame was rejected (unknown type or bad CRC); its bytes after the
+                            * sync are queued for a re-scan (proto_next) */
 
 /* Error counters of the status reply; both wrap at 256. */
 FW_AT(FW_RAM_PROTO_RX_DROPPED) extern uint8_t proto_rx_dropped;
@@ -72,7 +121,8 @@ FW_AT(FW_RAM_PROTO_CRC) extern uint8_t proto_crc;
 /* One CRC-8 step: proto_crc becomes the CRC of the bytes so far followed by
  * b. Byte-wise in closed form (protocol.c), no loop and no table: about 40
  * instructions on the pic14, where the 8 shift/xor rounds took 198 cycles
- * and a 256-byte table would take 256 of the 16F877A's 2,048 words. */
+ * and a 256-byte table would take 256 words of the 16F877A's first 2,048-word
+ * program page (the budget this firmware keeps, firmware/README.md). */
 void proto_crc_byte(uint8_t b);
 
 /* Reset the parser and zero the counters. */
@@ -86,12 +136,23 @@ FW_AT(FW_RAM_PROTO_IN) extern uint8_t proto_in;
 /* Feed the received byte in proto_in; returns a PROTO_EV_* code. */
 uint8_t proto_rx_byte(void);
 
+/* After PROTO_EV_REJECT (and as long as it returns 1): put the next byte of
+ * the re-scan into proto_in, for the caller to feed with proto_rx_byte()
+ * like a received byte, except that it is never a legacy command (it is not
+ * preceded by an idle line). Returns 0 when nothing is left to re-scan. */
+uint8_t proto_next(void);
+
+/* Bytes kept for the re-scan: the frame being received (proto_buf[0] is its
+ * sync) followed by any bytes still queued. Main loop only. */
+FW_AT(FW_RAM_PROTO_BUF) extern uint8_t proto_buf[PROTO_BUF_LEN];
+
 /* Bytes of the frame being received so far; 0 when none (after its sync
  * byte it is nonzero). Read-only outside protocol.c. */
 FW_AT(FW_RAM_PROTO_COUNT) extern uint8_t proto_count;
 
 /* Abandon the frame being received (timeout; call only while proto_count is
- * nonzero): counted like a bad CRC. */
+ * nonzero and no re-scan is pending): all its bytes are dropped (no re-scan:
+ * they are at least 20 ms old), counted like a bad CRC. */
 void proto_abandon(void);
 
 #endif /* FUZZYTRACK_PROTOCOL_H */

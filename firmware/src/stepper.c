@@ -16,6 +16,7 @@ FW_AT(FW_RAM_STEP_LO_R) uint8_t step_lo_r;
 FW_AT(FW_RAM_STEP_HI_R) uint8_t step_hi_r;
 FW_AT(FW_RAM_STEP_RAMP_DIV) uint8_t step_ramp_div;
 FW_AT(FW_RAM_STEP_TMP) uint8_t step_tmp;
+FW_AT(FW_RAM_STEP_OE_IDLE) uint8_t step_oe_idle;
 
 void stepper_init(void)
 {
@@ -26,6 +27,10 @@ void stepper_init(void)
     step_neg_l = 0u;
     step_neg_r = 0u;
     step_ramp_div = STEP_RAMP_TICKS;
+    step_oe_idle = 0u;
+    /* Outputs off until a motor starts (the board keeps them off through
+     * reset with a pull-up, hal/pic/pic_board.h). */
+    hal_enable(0u);
     /* The phase bytes are set when a motor starts. */
     hal_step(HAL_MOTOR_LEFT, 0u);
     hal_step(HAL_MOTOR_RIGHT, 0u);

@@ -55,6 +55,11 @@ FW_AT(FW_RAM_STEP_LO_R) extern uint8_t step_lo_r;
 FW_AT(FW_RAM_STEP_HI_R) extern uint8_t step_hi_r;
 FW_AT(FW_RAM_STEP_RAMP_DIV) extern uint8_t step_ramp_div; /* ticks to the next ramp step */
 FW_AT(FW_RAM_STEP_TMP) extern uint8_t step_tmp;           /* ISR scratch */
+/* Ramp ticks left before the drivers' outputs are released (0: released or
+ * releasing); ISR-owned, the watchdog (same ISR) sets it to 1. */
+FW_AT(FW_RAM_STEP_OE_IDLE) extern uint8_t step_oe_idle;
+
+typedef char stepper_check_oe_idle[(OE_IDLE_RAMP_TICKS >= 1u && OE_IDLE_RAMP_TICKS <= 255u) ? 1 : -1];
 
 /* Zero all state, STEP low, DIR forward (before interrupts run). */
 void stepper_init(void);
@@ -74,6 +79,8 @@ void stepper_set_targets(int8_t left_rate_q, int8_t right_rate_q);
                 (NEG) = step_tmp; \
                 (NEG) &= STEP_SIGN; \
                 if (step_tmp != 0u) { \
+                    /* Outputs on first: the first step is >= 117 ticks away. */ \
+                    hal_enable(1u); \
                     (LO) = (uint8_t)STEP_PHASE_OFFSET; \
                     (HI) = 0u; \
                     (MAG) = 1u; \
@@ -124,6 +131,27 @@ void stepper_set_targets(int8_t left_rate_q, int8_t right_rate_q);
                            step_ramp_div); \
         STEPPER_MOTOR_TICK(HAL_MOTOR_RIGHT, step_lo_r, step_hi_r, step_mag_r, step_neg_r, step_tgt_r, \
                            step_ramp_div); \
+    } while (0)
+
+/* Once per ramp tick, after the watchdog (interrupt context): release the
+ * drivers' outputs when both targets have been zero with both motors at
+ * standstill for OE_IDLE_RAMP_TICKS ramp ticks (config.h), or at the first
+ * such ramp tick after a watchdog stop (step_oe_idle = 1). A nonzero target
+ * reloads the timer; the start of a motor enables the outputs again. */
+#define STEPPER_OE_RAMP_TICK() \
+    do { \
+        if (step_tgt_l != 0 || step_tgt_r != 0) { \
+            step_oe_idle = OE_IDLE_RAMP_TICKS; \
+        } else if (step_oe_idle != 0u) { \
+            step_tmp = step_mag_l; \
+            step_tmp |= step_mag_r; \
+            if (step_tmp == 0u) { \
+                step_oe_idle--; \
+                if (step_oe_idle == 0u) { \
+                    hal_enable(0u); \
+                } \
+            } \
+        } \
     } while (0)
 
 #endif /* FUZZYTRACK_STEPPER_H */

@@ -3,5 +3,5 @@
  */
 #include "watchdog.h"
 
-FW_AT(FW_RAM_WD_COUNT) uint8_t wd_count;
-FW_AT(FW_RAM_WD_EVENTS) uint8_t wd_events;
+FW_AT(FW_RAM_WD_COUNT) volatile uint8_t wd_count;
+FW_AT(FW_RAM_WD_EVENTS) volatile uint8_t wd_events;

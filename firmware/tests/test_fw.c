@@ -190,18 +190,29 @@ static void test_crc(void)
 
 /* ---- vectors.txt ------------------------------------------------------------ */
 
-static int parse_hex_list(char *s, uint8_t *out, int cap, const char *path, int line)
+/* Hex bytes; on the input side the token ".." is the line idling 10 ms
+ * (VECTOR_IDLE below, stored as -1). */
+#define VECTOR_IDLE (-1)
+#define VECTOR_IDLE_TICKS (APP_TICK_HZ / 100u)
+
+static int parse_hex_list(char *s, int *out, int cap, int allow_idle, const char *path, int line)
 {
     int n = 0;
     char *tok = strtok(s, " \t\r\n");
     while (tok != NULL) {
         char *end;
-        unsigned long v = strtoul(tok, &end, 16);
+        unsigned long v;
+        if (allow_idle && strcmp(tok, "..") == 0 && n < cap) {
+            out[n++] = VECTOR_IDLE;
+            tok = strtok(NULL, " \t\r\n");
+            continue;
+        }
+        v = strtoul(tok, &end, 16);
         if (*end != '\0' || strlen(tok) != 2u || v > 255u || n >= cap) {
             fprintf(stderr, "%s:%d: expected two-digit hex bytes, got '%s'\n", path, line, tok);
             exit(2);
         }
-        out[n++] = (uint8_t)v;
+        out[n++] = (int)v;
         tok = strtok(NULL, " \t\r\n");
     }
     return n;
@@ -223,9 +234,12 @@ static void test_vectors(const char *path)
         char *hash = strchr(line, '#');
         char *eq;
         char *p = line;
-        uint8_t in[1024];
+        int in[1024];
+        int want_i[1024];
         uint8_t want[1024];
+        uint8_t crc_in[1024];
         uint8_t got[4096];
+        int k;
         int n_in;
         int n_want;
         int is_crc;
@@ -255,28 +269,40 @@ static void test_vectors(const char *path)
             exit(2);
         }
         *eq = '\0';
-        n_in = parse_hex_list(p, in, (int)sizeof in, path, lineno);
-        n_want = parse_hex_list(eq + 1, want, (int)sizeof want, path, lineno);
+        n_in = parse_hex_list(p, in, 1024, !is_crc, path, lineno);
+        n_want = parse_hex_list(eq + 1, want_i, 1024, 0, path, lineno);
+        for (k = 0; k < n_want; k++) {
+            want[k] = (uint8_t)want_i[k];
+        }
         if (is_crc) {
+            for (k = 0; k < n_in; k++) {
+                crc_in[k] = (uint8_t)in[k];
+            }
             if (n_want != 1) {
                 fprintf(stderr, "%s:%d: a crc line has exactly one byte after '='\n", path, lineno);
                 exit(2);
             }
-            check(crc_fw(in, (size_t)n_in) == want[0], "%s:%d: crc = %02X, want %02X", path, lineno,
-                  crc_fw(in, (size_t)n_in), want[0]);
+            check(crc_fw(crc_in, (size_t)n_in) == want[0], "%s:%d: crc = %02X, want %02X", path, lineno,
+                  crc_fw(crc_in, (size_t)n_in), want[0]);
             n_crc++;
         } else {
             uint16_t n_got;
             fwhost_reset();
-            send(in, (uint16_t)n_in);
+            for (k = 0; k < n_in; k++) {
+                if (in[k] == VECTOR_IDLE) {
+                    fwhost_advance_ticks(VECTOR_IDLE_TICKS);
+                } else {
+                    send1((uint8_t)in[k]);
+                }
+            }
             n_got = drain(got, sizeof got);
             check(n_got == n_want && memcmp(got, want, (size_t)n_want) == 0,
                   "%s:%d: reply stream differs (got %u bytes, want %d)", path, lineno, n_got, n_want);
             if (!(n_got == n_want && memcmp(got, want, (size_t)n_want) == 0)) {
-                uint16_t k;
+                uint16_t j;
                 fprintf(stderr, "  got :");
-                for (k = 0; k < n_got; k++) {
-                    fprintf(stderr, " %02X", got[k]);
+                for (j = 0; j < n_got; j++) {
+                    fprintf(stderr, " %02X", got[j]);
                 }
                 fprintf(stderr, "\n");
             }
@@ -298,6 +324,9 @@ typedef struct {
     uint8_t errors;
     uint32_t ticks;      /* ticks since reset; ramp ticks are its multiples of STEP_RAMP_TICKS */
     uint32_t quiet;      /* ramp ticks since the last valid input (or reset) */
+    uint32_t idle;       /* ramp ticks since the last received byte (or reset) */
+    int legacy_ok;       /* the gap rule: the next byte may be a legacy command */
+    int framed_only;
     int wd_pending;      /* watchdog tripped since the last reply */
     uint8_t out[1 << 20];
     size_t n_out;
@@ -308,6 +337,8 @@ static ref_t ref;
 static void ref_reset(void)
 {
     memset(&ref, 0, sizeof ref);
+    ref.idle = 1000u;
+    ref.framed_only = FW_FRAMED_ONLY;
 }
 
 static void ref_tick(void)
@@ -318,6 +349,7 @@ static void ref_tick(void)
     }
     ref.frame_ramps++;
     ref.quiet++;
+    ref.idle++;
     if (ref.quiet == WATCHDOG_RAMP_TICKS) {
         ref.wd_pending = 1;
     }
@@ -326,6 +358,14 @@ static void ref_tick(void)
 static int8_t clamp127(int8_t v)
 {
     return v == -128 ? (int8_t)-127 : v;
+}
+
+static void ref_put(const uint8_t *body, size_t n)
+{
+    ref.out[ref.n_out++] = 0x5A;
+    memcpy(ref.out + ref.n_out, body, n);
+    ref.n_out += n;
+    ref.out[ref.n_out++] = crc_ref(body, n);
 }
 
 static void ref_reply(uint8_t seq, uint8_t cmd, int8_t l, int8_t r, uint8_t flags)
@@ -340,10 +380,30 @@ static void ref_reply(uint8_t seq, uint8_t cmd, int8_t l, int8_t r, uint8_t flag
     body[6] = (uint8_t)(flags | (ref.wd_pending ? 0x01u : 0x00u));
     ref.wd_pending = 0;
     ref.quiet = 0;
-    ref.out[ref.n_out++] = 0x5A;
-    memcpy(ref.out + ref.n_out, body, 7);
-    ref.n_out += 7;
-    ref.out[ref.n_out++] = crc_ref(body, 7);
+    ref_put(body, 7);
+}
+
+static void ref_identify(uint8_t seq)
+{
+    /* PROTOCOL.md, identify reply: seq 'I' id version mode hash[4]. */
+    uint8_t body[9];
+    unsigned long h = FW_TABLES_HASH;
+    body[0] = seq;
+    body[1] = 'I';
+    body[2] = 0xF0u;
+    body[3] = 2u;
+    body[4] = (uint8_t)((ref.framed_only ? 0x01u : 0x00u) | (FW_FRAMED_ONLY ? 0x02u : 0x00u));
+    body[5] = (uint8_t)(h >> 24);
+    body[6] = (uint8_t)(h >> 16);
+    body[7] = (uint8_t)(h >> 8);
+    body[8] = (uint8_t)h;
+    ref.quiet = 0;
+    ref_put(body, 9);
+}
+
+static int is_letter(uint8_t b)
+{
+    return b != 0u && strchr("PFSBLR", (int)b) != NULL;
 }
 
 static void letter_rates(char c, int8_t *l, int8_t *r)
@@ -376,57 +436,108 @@ static char ref_crisp(int x, int box)
     return x < 0 ? 'L' : 'R';
 }
 
-static void ref_byte(uint8_t b)
+static int frame_len(uint8_t type)
+{
+    switch (type) {
+    case 0x01u: return 7;
+    case 0x02u: return 6;
+    case 0x03u: return 5;
+    case 0x04u: return 5;
+    default: return 0;
+    }
+}
+
+static void ref_frame(void)
 {
     int8_t l;
     int8_t r;
+    const uint8_t *f = ref.frame;
 
+    if (f[1] == 0x02u) {
+        ref_reply(f[2], 0x00u, clamp127((int8_t)f[3]), clamp127((int8_t)f[4]), 0u);
+    } else if (f[1] == 0x03u) {
+        if (!is_letter(f[3])) {
+            ref.dropped = (uint8_t)(ref.dropped + 5);
+            ref.errors++;
+            return;
+        }
+        letter_rates((char)f[3], &l, &r);
+        ref_reply(f[2], f[3], l, r, 0u);
+    } else if (f[1] == 0x04u) {
+        if ((f[3] & 0x01u) != 0u) {
+            ref.framed_only = 1;
+        }
+        ref_identify(f[2]);
+    } else if ((f[3] & 0x01u) == 0u) {
+        letter_rates('P', &l, &r);
+        ref_reply(f[2], 'P', l, r, 0u);
+    } else if ((f[3] & 0x02u) != 0u) {
+        fis_eval((int8_t)f[4], f[5], &l, &r);
+        ref_reply(f[2], 0x00u, clamp127(l), clamp127(r), 0x06u);
+    } else {
+        char c = ref_crisp((int8_t)f[4], f[5]);
+        letter_rates(c, &l, &r);
+        ref_reply(f[2], (uint8_t)c, l, r, 0x04u);
+    }
+}
+
+/* One byte of the stream; a rejected frame's bytes after its sync go back to
+ * the front of the queue (never as legacy commands: legacy_ok is 0 then). */
+static void ref_byte(uint8_t b)
+{
+    uint8_t q[64];
+    int qn = 1;
+
+    if (ref.idle >= PROTO_LEGACY_GAP_RAMP_TICKS) {
+        ref.legacy_ok = 1;
+    }
+    ref.idle = 0;
     if (ref.n > 0 && ref.frame_ramps >= FRAME_TIMEOUT_RAMP_TICKS) {
         ref.dropped = (uint8_t)(ref.dropped + ref.n);
         ref.errors++;
         ref.n = 0;
     }
-    if (ref.n == 0) {
-        if (b == 0xA5u) {
-            ref.frame[0] = b;
-            ref.n = 1;
-            ref.frame_ramps = 0;
-        } else if (strchr("PFSBLR", (int)b) != NULL && b != 0u) {
-            letter_rates((char)b, &l, &r);
-            ref_reply(b, b, l, r, 0x08u);
-        } else {
-            ref.dropped++;
+    q[0] = b;
+    while (qn > 0) {
+        uint8_t x = q[0];
+        int len;
+        memmove(q, q + 1, (size_t)(qn - 1));
+        qn--;
+        if (ref.n == 0) {
+            if (x == 0xA5u) {
+                ref.frame[0] = x;
+                ref.n = 1;
+                ref.frame_ramps = 0;
+                ref.legacy_ok = 0;
+            } else if (ref.legacy_ok && !ref.framed_only && is_letter(x)) {
+                int8_t l;
+                int8_t r;
+                letter_rates((char)x, &l, &r);
+                ref_reply(x, x, l, r, 0x08u);
+            } else {
+                ref.dropped++;
+                ref.legacy_ok = 0;
+            }
+            continue;
         }
-        return;
-    }
-    ref.frame[ref.n++] = b;
-    if (ref.n == 2 && b != 0x01u && b != 0x02u) {
-        ref.dropped = (uint8_t)(ref.dropped + 2);
+        ref.frame[ref.n++] = x;
+        ref.legacy_ok = 0;
+        len = frame_len(ref.frame[1]);
+        if (len != 0 && ref.n < len) {
+            continue;
+        }
+        if (len != 0 && crc_ref(ref.frame + 1, (size_t)(len - 2)) == ref.frame[len - 1]) {
+            ref.n = 0;
+            ref_frame();
+            continue;
+        }
+        /* Reject: the sync is dropped, the rest re-scanned first. */
         ref.errors++;
+        ref.dropped++;
+        memmove(q + ref.n - 1, q, (size_t)qn);
+        memcpy(q, ref.frame + 1, (size_t)(ref.n - 1));
+        qn += ref.n - 1;
         ref.n = 0;
-        return;
-    }
-    if (ref.n == (ref.frame[1] == 0x01u ? 7 : 6)) {
-        int len = ref.n;
-        ref.n = 0;
-        if (crc_ref(ref.frame + 1, (size_t)(len - 2)) != ref.frame[len - 1]) {
-            ref.dropped = (uint8_t)(ref.dropped + len);
-            ref.errors++;
-            return;
-        }
-        if (ref.frame[1] == 0x02u) {
-            ref_reply(ref.frame[2], 0x00u, clamp127((int8_t)ref.frame[3]), clamp127((int8_t)ref.frame[4]), 0u);
-        } else if ((ref.frame[3] & 0x01u) == 0u) {
-            letter_rates('P', &l, &r);
-            ref_reply(ref.frame[2], 'P', l, r, 0u);
-        } else if ((ref.frame[3] & 0x02u) != 0u) {
-            fis_eval((int8_t)ref.frame[4], ref.frame[5], &l, &r);
-            ref_reply(ref.frame[2], 0x00u, clamp127(l), clamp127(r), 0x06u);
-        } else {
-            char c = ref_crisp((int8_t)ref.frame[4], ref.frame[5]);
-            letter_rates(c, &l, &r);
-            ref_reply(ref.frame[2], (uint8_t)c, l, r, 0x04u);
-        }
     }
 }
 
@@ -768,19 +879,276 @@ static void test_stepper(void)
     check(fwhost_position(1) == (int32_t)fwhost_pulses(1), "forward steps count positive");
 }
 
+/* ---- protocol version 2: framed commands, hello, framed-only, payload safety --- */
+
+static void cmd_frame(uint8_t *f, uint8_t type, uint8_t seq, uint8_t arg)
+{
+    f[0] = 0xA5u;
+    f[1] = type;
+    f[2] = seq;
+    f[3] = arg;
+    f[4] = crc_ref(f + 1, 3);
+}
+
+/* Walk a reply stream (9-byte status replies, 11-byte identify replies);
+ * returns the number of replies, or -1 when the stream does not parse. */
+static int walk_replies(const uint8_t *p, size_t n, int *legacy, int *seq_seen, uint8_t seq)
+{
+    size_t i = 0;
+    int count = 0;
+    while (i < n) {
+        size_t len = (i + 2u < n && p[i + 2u] == 'I') ? 11u : 9u;
+        if (p[i] != 0x5Au || i + len > n || crc_ref(p + i + 1, len - 2u) != p[i + len - 1u]) {
+            return -1;
+        }
+        if (len == 9u && (p[i + 7u] & 0x08u) != 0u) {
+            (*legacy)++;
+        }
+        if (p[i + 1u] == seq) {
+            *seq_seen = 1;
+        }
+        i += len;
+        count++;
+    }
+    return count;
+}
+
+static void test_payload_never_legacy(void)
+{
+    static uint8_t out[4096];
+    int trial;
+    int legacy_total = 0;
+    int missed = 0;
+    int cut_trials = 0;
+    rng_state = 0x5AFE5AFEu;
+    for (trial = 0; trial < 20000; trial++) {
+        uint8_t f[7];
+        uint8_t g[6];
+        size_t len;
+        size_t k;
+        uint32_t kind = rng() % 4u;
+        int legacy = 0;
+        int seen = 0;
+        int cut = (int)(rng() % 2u);
+        uint16_t n;
+        const char *letters = "PFSBLR";
+        uint8_t pick[4];
+        for (k = 0; k < 4u; k++) {
+            pick[k] = (rng() % 4u != 0u) ? (uint8_t)letters[rng() % 6u] : (uint8_t)rng();
+        }
+        if (kind == 0u) {
+            meas_frame(f, pick[0], pick[1], (int8_t)pick[2], pick[3]);
+            len = 7;
+        } else if (kind == 1u) {
+            rate_frame(f, pick[0], (int8_t)pick[1], (int8_t)pick[2]);
+            len = 6;
+        } else if (kind == 2u) {
+            cmd_frame(f, 0x03u, pick[0], pick[1]);
+            len = 5;
+        } else {
+            cmd_frame(f, 0x04u, pick[0], 0x00u);
+            len = 5;
+        }
+        if (cut) {
+            len = 1u + rng() % (len - 1u); /* cut short: bytes lost */
+        } else {
+            f[rng() % len] ^= (uint8_t)(1u << (rng() % 8u)); /* one bit flipped anywhere, sync too */
+        }
+        fwhost_reset();
+        send1('S'); /* a valid message first, as in a running link */
+        fwhost_advance_ticks(50u);
+        drain(out, sizeof out);
+        for (k = 0; k < len; k++) {
+            send1(f[k]);
+        }
+        /* The valid frame right behind it, back to back (seq 0xEE is never a
+         * letter; random rates, so that CRC collisions are random too). */
+        rate_frame(g, 0xEEu, (int8_t)(rng() % 100u), (int8_t)(rng() % 100u));
+        send(g, 6);
+        n = drain(out, sizeof out);
+        check(walk_replies(out, n, &legacy, &seen, 0xEEu) >= 0, "trial %d: the reply stream parses", trial);
+        legacy_total += legacy;
+        if (cut) {
+            cut_trials++;
+            missed += !seen;
+            if (!seen && getenv("FW_DEBUG") != NULL) {
+                fprintf(stderr, "missed: kind %u len %zu:", kind, len);
+                for (k = 0; k < len; k++) {
+                    fprintf(stderr, " %02X", f[k]);
+                }
+                fprintf(stderr, " | n=%u\n", n);
+            }
+        }
+    }
+    check(legacy_total == 0, "no payload byte of a corrupt or cut frame ran as a legacy command (%d did)",
+          legacy_total);
+    /* A cut frame plus the next one passes the CRC by chance 1 time in 256. */
+    check(missed * 100 <= cut_trials, "the valid frame behind a cut frame is answered: missed %d of %d", missed,
+          cut_trials);
+    printf("payload safety: 20000 corrupt/cut frames, 0 legacy executions, valid frame behind a cut one missed %d "
+           "of %d times (CRC-8 collisions)\n",
+           missed, cut_trials);
+}
+
+static void test_hello_and_framed_only(int built_framed)
+{
+    uint8_t f[7];
+    uint8_t out[64];
+    uint16_t n;
+    unsigned long h = FW_TABLES_HASH;
+    uint8_t mode = (uint8_t)(built_framed ? 0x03u : 0x00u);
+
+    fwhost_reset();
+    cmd_frame(f, 0x04u, 0x11u, 0x00u);
+    send(f, 5);
+    n = drain(out, sizeof out);
+    check(n == 11u && out[0] == 0x5Au && out[1] == 0x11u && out[2] == 'I' && out[3] == 0xF0u && out[4] == 2u,
+          "hello -> identify reply: seq, 'I', firmware id, protocol version 2");
+    check(n == 11u && out[5] == mode, "identify mode byte %02X, want %02X", out[5], mode);
+    check(n == 11u && out[6] == (uint8_t)(h >> 24) && out[9] == (uint8_t)h, "identify carries the tables hash");
+    check(n == 11u && out[10] == crc_ref(out + 1, 9), "identify CRC");
+
+    /* Framed command frame: the letter inside a CRC'd frame. */
+    cmd_frame(f, 0x03u, 0x12u, 'F');
+    send(f, 5);
+    n = drain(out, sizeof out);
+    check(n == 9u && out[1] == 0x12u && out[2] == 'F' && (int8_t)out[3] == 89 && (out[7] & 0x08u) == 0u,
+          "command frame F applied, not flagged legacy");
+    cmd_frame(f, 0x03u, 0x13u, 'f');
+    send(f, 5);
+    check(drain(out, sizeof out) == 0u, "command frame with a non-letter: no reply");
+
+    if (!built_framed) {
+        fwhost_advance_ticks(50u);
+        send1('S');
+        n = drain(out, sizeof out);
+        check(n == 9u && out[2] == 'S', "legacy bytes work until switched");
+        cmd_frame(f, 0x04u, 0x14u, 0x01u);
+        send(f, 5);
+        n = drain(out, sizeof out);
+        check(n == 11u && out[5] == 0x01u, "hello with bit 0 switches to framed-only");
+    }
+    cmd_frame(f, 0x03u, 0x17u, 'S');
+    send(f, 5);
+    drain(out, sizeof out);
+    fwhost_advance_ticks(50u);
+    send1('F');
+    check(drain(out, sizeof out) == 0u && fwhost_target_q(0) == 0, "framed-only: a legacy F is ignored");
+
+    /* Only valid frames re-arm the watchdog: a rate frame, then legacy letters
+     * and junk every 100 ms; the motors stop 500..502 ms after the frame. */
+    fwhost_reset();
+    if (!built_framed) {
+        cmd_frame(f, 0x04u, 0x15u, 0x01u);
+        send(f, 5);
+    }
+    rate_frame(f, 0x16u, 40, 40);
+    send(f, 6);
+    drain(out, sizeof out);
+    {
+        int i;
+        for (i = 0; i < 4; i++) {
+            fwhost_advance_ticks(500u);
+            send1((uint8_t)"FLRB"[i]);
+            send1(0x00u);
+        }
+    }
+    fwhost_advance_ticks(500u);
+    check(fwhost_target_q(0) == 40, "targets held until 500 ms after the frame");
+    fwhost_advance_ticks(10u);
+    check(fwhost_target_q(0) == 0 && fwhost_target_q(1) == 0,
+          "framed-only: letters and junk did not re-arm the watchdog");
+    check(drain(out, sizeof out) == 0u, "and got no reply");
+}
+
+static void test_output_enable(void)
+{
+    uint8_t out[64];
+    uint32_t t;
+    const uint32_t ramp = STEP_RAMP_TICKS;
+
+    fwhost_reset();
+    check(fwhost_enabled() == 0u, "outputs released at reset");
+    send1('F');
+    drain(out, sizeof out);
+    for (t = 0; t < 400u && fwhost_pulses(0) == 0u; t++) {
+        fwhost_advance_ticks(1u);
+        if (fwhost_pulses(0) == 0u && fwhost_rate_q(0) != 0) {
+            check(fwhost_enabled() == 1u, "outputs enabled as the motor starts, before its first step");
+        }
+    }
+    check(fwhost_pulses(0) > 0u && fwhost_enabled() == 1u, "stepping with outputs enabled");
+    /* Stop, keep the link alive with S every 200 ms: released OE_IDLE ramp
+     * ticks after both motors reached standstill. */
+    send1('S');
+    drain(out, sizeof out);
+    for (t = 0; fwhost_rate_q(0) != 0 || fwhost_rate_q(1) != 0; t++) {
+        fwhost_advance_ticks(1u);
+    }
+    {
+        uint32_t idle = 0;
+        while (fwhost_enabled() == 1u && idle < 4000u) {
+            fwhost_advance_ticks(1u);
+            idle++;
+            if (idle % 1000u == 0u) {
+                fwhost_advance_ticks(1u);
+                send1('S');
+                idle++;
+            }
+        }
+        drain(out, sizeof out);
+        check(idle + ramp >= OE_IDLE_RAMP_TICKS * ramp && idle <= (OE_IDLE_RAMP_TICKS + 1u) * ramp,
+              "released %u ticks after standstill, want %u..%u", idle, (OE_IDLE_RAMP_TICKS - 1u) * ramp,
+              (OE_IDLE_RAMP_TICKS + 1u) * ramp);
+    }
+    /* Moving again: enabled before the first step. */
+    {
+        uint32_t p0 = fwhost_pulses(0);
+        send1('F');
+        drain(out, sizeof out);
+        fwhost_advance_ticks(2000u);
+        check(fwhost_pulses(0) > p0 && fwhost_enabled() == 1u, "re-enabled to move");
+    }
+    /* Watchdog stop: released at the first ramp tick at standstill. */
+    fwhost_advance_ticks(WATCHDOG_RAMP_TICKS * ramp);
+    check(fwhost_target_q(0) == 0, "watchdog stopped the motors");
+    for (t = 0; fwhost_rate_q(0) != 0 || fwhost_rate_q(1) != 0; t++) {
+        fwhost_advance_ticks(1u);
+        check(fwhost_enabled() == 1u || fwhost_rate_q(0) == 0, "outputs stay on while ramping down");
+    }
+    fwhost_advance_ticks(ramp);
+    check(fwhost_enabled() == 0u, "outputs released at standstill after a watchdog stop");
+    check(fwhost_timing_violations() == 0u, "no step with the outputs released (%u)", fwhost_timing_violations());
+}
+
 int main(int argc, char **argv)
 {
+    crc_table_init();
+    if (argc == 2 && strcmp(argv[1], "--framed-only") == 0) {
+        /* Built with FW_FRAMED_ONLY=1 (make host-test): the legacy vectors do
+         * not apply. */
+        check(FW_FRAMED_ONLY == 1, "--framed-only needs a FW_FRAMED_ONLY=1 build");
+        test_crc();
+        test_hello_and_framed_only(1);
+        test_payload_never_legacy();
+        test_mixed_stream();
+        printf("framed-only build: %d checks, %d failures\n", checks, failures);
+        return failures == 0 ? 0 : 1;
+    }
     if (argc != 2) {
-        fprintf(stderr, "usage: %s protocol/vectors.txt\n", argv[0]);
+        fprintf(stderr, "usage: %s protocol/vectors.txt | --framed-only\n", argv[0]);
         return 2;
     }
-    crc_table_init();
+    check(FW_FRAMED_ONLY == 0, "the vectors need a build with legacy bytes (FW_FRAMED_ONLY=0)");
     test_crc();
     test_vectors(argv[1]);
     test_resync_and_timeout();
     test_watchdog();
     test_fuzzy_dispatch();
     test_stepper();
+    test_hello_and_framed_only(0);
+    test_payload_never_legacy();
+    test_output_enable();
     test_random_bytes();
     test_mixed_stream();
     printf("%d checks, %d failures (fis_eval: %s)\n", checks, failures,

@@ -1,15 +1,21 @@
 """Host side of the serial protocol in ``firmware/PROTOCOL.md`` (host <-> PIC, 9600 8N1).
 
-Host -> chip:
+Protocol version 2 (:data:`PROTOCOL_VERSION`). Host -> chip:
 
-* legacy command bytes ``P F S B L R`` (the paper's protocol), :func:`encode_legacy`;
+* legacy command bytes ``P F S B L R`` (the paper's protocol, no check), :func:`encode_legacy`;
+* command frames ``A5 03 seq letter crc``: the same letters inside a CRC'd frame (the host's
+  default for the crisp controller), :func:`encode_command`;
 * measurement frames ``A5 01 seq flags x_offset_q box_size_q crc`` (the chip decides),
   :func:`encode_measurement`;
 * rate frames ``A5 02 seq left_rate_q right_rate_q crc`` (the host decided),
-  :func:`encode_rates`.
+  :func:`encode_rates`;
+* hello frames ``A5 04 seq mode crc`` (identify; mode bit 0 switches the chip to framed-only),
+  :func:`encode_hello`.
 
 Chip -> host: 9-byte status replies ``5A seq command left right rx_dropped
-frame_errors flags crc``, parsed incrementally by :class:`ReplyParser`.
+frame_errors flags crc`` and, to a hello, an 11-byte identify reply ``5A seq 'I' firmware_id
+version mode hash[4] crc`` (:class:`IdentifyReply`), parsed incrementally by
+:class:`ReplyParser`.
 
 The CRC is CRC-8/SMBUS (polynomial 0x07, init 0, no reflection, no final XOR) over
 every byte after the sync byte and before the CRC; ``crc8(b"123456789") == 0xF4``.
@@ -20,17 +26,24 @@ generated tables.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
-from typing import Final
+from pathlib import Path
+from typing import Final, TypeAlias
 
 from codegen.fixedpoint import OUTPUT_FULL_SCALE, ball_quantisation
 from fuzzy.decision import COMMANDS, Command, CommandRates
 
 __all__ = [
     "BOX_SIZE_MAX_Q",
+    "COMMAND_LEN",
+    "FIRMWARE_IDS",
     "FRAME_SYNC",
+    "HELLO_LEN",
+    "IDENTIFY_LEN",
     "LEGACY_BYTES",
     "MEASUREMENT_LEN",
+    "PROTOCOL_VERSION",
     "RATE_LEN",
     "RATE_SCALE",
     "REPLY_FLAG_BALL_FOUND",
@@ -39,12 +52,18 @@ __all__ = [
     "REPLY_FLAG_WATCHDOG",
     "REPLY_LEN",
     "REPLY_SYNC",
+    "TYPE_COMMAND",
+    "TYPE_HELLO",
     "TYPE_MEASUREMENT",
     "TYPE_RATES",
+    "IdentifyReply",
+    "Reply",
     "ReplyParser",
     "StatusReply",
     "crc8",
     "dequantise_rate",
+    "encode_command",
+    "encode_hello",
     "encode_legacy",
     "encode_measurement",
     "encode_measurement_q",
@@ -55,15 +74,34 @@ __all__ = [
     "quantise_box_size",
     "quantise_rate",
     "quantise_x_offset",
+    "tables_hash",
 ]
 
 FRAME_SYNC: Final = 0xA5
 REPLY_SYNC: Final = 0x5A
 TYPE_MEASUREMENT: Final = 0x01
 TYPE_RATES: Final = 0x02
+TYPE_COMMAND: Final = 0x03
+TYPE_HELLO: Final = 0x04
 MEASUREMENT_LEN: Final = 7
 RATE_LEN: Final = 6
+COMMAND_LEN: Final = 5
+HELLO_LEN: Final = 5
 REPLY_LEN: Final = 9
+IDENTIFY_LEN: Final = 11
+#: What the identify reply names; the host refuses a chip with another version.
+PROTOCOL_VERSION: Final = 2
+#: Byte 2 of an identify reply (never a command letter or 0, unlike a status reply's).
+IDENTIFY_MARK: Final = 0x49
+#: Firmware ids of the identify reply (``firmware/src/protocol.h``).
+FIRMWARE_IDS: Final[dict[int, str]] = {
+    0xF0: "fuzzytrack-host",
+    0xF1: "fuzzytrack-pic16f877a",
+    0xF2: "fuzzytrack-pic18f4550",
+}
+HELLO_FRAMED_ONLY: Final = 0x01
+MODE_FRAMED_ONLY: Final = 0x01
+MODE_BUILT_FRAMED: Final = 0x02
 
 _BALL: Final = ball_quantisation()
 _X_Q, _BOX_Q = _BALL.inputs
@@ -155,6 +193,28 @@ def encode_legacy(command: Command | str) -> bytes:
         raise ValueError(f"unknown legacy command {command!r}; expected one of {''.join(COMMANDS)}") from None
 
 
+def encode_command(seq: int, command: Command | str) -> bytes:
+    """A 5-byte command frame: one of the paper's letters inside a CRC'd frame (with ``seq``)."""
+    try:
+        letter = LEGACY_BYTES[command]  # type: ignore[index]
+    except KeyError:
+        raise ValueError(f"unknown command {command!r}; expected one of {''.join(COMMANDS)}") from None
+    return _frame(bytes([TYPE_COMMAND, seq & 0xFF, letter]))
+
+
+def encode_hello(seq: int, *, framed_only: bool = False) -> bytes:
+    """A 5-byte hello frame; the chip answers with an :class:`IdentifyReply`.
+
+    ``framed_only`` switches the chip to framed-only mode (legacy bytes ignored until reset).
+    """
+    return _frame(bytes([TYPE_HELLO, seq & 0xFF, HELLO_FRAMED_ONLY if framed_only else 0]))
+
+
+def tables_hash(path: str | Path) -> bytes:
+    """The 4 bytes an identify reply carries for these tables: sha256 of ``fuzzy_tables.c``, first 4."""
+    return hashlib.sha256(Path(path).read_bytes()).digest()[:4]
+
+
 def encode_measurement_q(seq: int, *, found: bool, fuzzy: bool, x_offset_q: int, box_size_q: int) -> bytes:
     """A 7-byte measurement frame from wire codes (``x_offset_q`` int8, ``box_size_q`` uint8)."""
     if not 0 <= box_size_q <= 255:
@@ -203,7 +263,7 @@ def expected_reply_key(message: bytes) -> int:
     """
     if len(message) == 1 and message[0] in _LEGACY_BY_BYTE:
         return message[0]
-    if len(message) in (MEASUREMENT_LEN, RATE_LEN) and message[0] == FRAME_SYNC:
+    if len(message) in (MEASUREMENT_LEN, RATE_LEN, COMMAND_LEN) and message[0] == FRAME_SYNC:
         return message[2]
     raise ValueError(f"not a protocol message: {message.hex(' ')}")
 
@@ -303,10 +363,74 @@ class StatusReply:
         return bytes([REPLY_SYNC]) + body + bytes([crc8(body)])
 
 
+@dataclass(frozen=True, slots=True)
+class IdentifyReply:
+    """The chip's answer to a hello frame (PROTOCOL.md, "Identify reply").
+
+    Parameters
+    ----------
+    seq : int
+        Echo of the hello's ``seq``.
+    firmware_id : int
+        0xF0 host build, 0xF1 PIC16F877A, 0xF2 PIC18F4550 (:data:`FIRMWARE_IDS`).
+    protocol_version : int
+        The chip's protocol version (:data:`PROTOCOL_VERSION` here).
+    mode : int
+        Bit 0: legacy bytes are ignored now (framed-only); bit 1: built framed-only.
+    tables_hash : bytes
+        The first 4 bytes of the sha256 of the ``fuzzy_tables.c`` the image was built with.
+    """
+
+    seq: int
+    firmware_id: int
+    protocol_version: int
+    mode: int
+    tables_hash: bytes
+
+    @property
+    def firmware(self) -> str:
+        """The firmware's name, e.g. ``fuzzytrack-pic16f877a`` (``unknown-0x..`` for another id)."""
+        return FIRMWARE_IDS.get(self.firmware_id, f"unknown-0x{self.firmware_id:02X}")
+
+    @property
+    def framed_only(self) -> bool:
+        """Legacy bytes are ignored by the chip now."""
+        return bool(self.mode & MODE_FRAMED_ONLY)
+
+    @classmethod
+    def decode(cls, raw: bytes) -> IdentifyReply:
+        """Decode one complete identify reply; ValueError naming the defect when it is not valid."""
+        if len(raw) != IDENTIFY_LEN or raw[0] != REPLY_SYNC or raw[2] != IDENTIFY_MARK:
+            raise ValueError(f"not an identify reply: {raw.hex(' ')}")
+        if crc8(raw[1:-1]) != raw[-1]:
+            raise ValueError(f"identify reply CRC 0x{raw[-1]:02X} != 0x{crc8(raw[1:-1]):02X}: {raw.hex(' ')}")
+        return cls(
+            seq=raw[1], firmware_id=raw[3], protocol_version=raw[4], mode=raw[5], tables_hash=bytes(raw[6:10])
+        )
+
+    def encode(self) -> bytes:
+        """The 11 wire bytes of this reply."""
+        if len(self.tables_hash) != 4:
+            raise ValueError("tables_hash must be 4 bytes")
+        body = bytes([self.seq & 0xFF, IDENTIFY_MARK, self.firmware_id, self.protocol_version, self.mode])
+        body += self.tables_hash
+        return bytes([REPLY_SYNC]) + body + bytes([crc8(body)])
+
+    def describe(self) -> str:
+        """One line: firmware, protocol version, tables hash, mode."""
+        mode = "framed-only" if self.framed_only else "legacy bytes accepted"
+        return f"{self.firmware}, protocol {self.protocol_version}, tables {self.tables_hash.hex()}, {mode}"
+
+
+#: What the chip sends: a status reply, or an identify reply to a hello.
+Reply: TypeAlias = StatusReply | IdentifyReply
+
+
 class ReplyParser:
     """Incremental parser of the chip -> host byte stream.
 
-    Feed it whatever the port returned; it yields every complete valid reply.  Bytes
+    Feed it whatever the port returned; it yields every complete valid reply (status replies
+    and identify replies, told apart by byte 2: ``'I'`` only in an identify reply).  Bytes
     that cannot start a reply are counted in :attr:`garbage_bytes`.  A candidate whose
     CRC (or command byte) is wrong counts in :attr:`corrupt`; the parser then drops only
     its sync byte and rescans the rest, so a garbage ``0x5A`` cannot swallow the real
@@ -319,11 +443,11 @@ class ReplyParser:
         self.garbage_bytes = 0
         self.replies = 0
 
-    def feed(self, data: bytes) -> list[StatusReply]:
+    def feed(self, data: bytes) -> list[Reply]:
         """Add received bytes; return the replies completed by them, in order."""
         buf = self._buf
         buf.extend(data)
-        out: list[StatusReply] = []
+        out: list[Reply] = []
         while buf:
             start = buf.find(REPLY_SYNC)
             if start < 0:
@@ -333,16 +457,21 @@ class ReplyParser:
             if start:
                 self.garbage_bytes += start
                 del buf[:start]
-            if len(buf) < REPLY_LEN:
+            if len(buf) < 3:
                 break
+            size = IDENTIFY_LEN if buf[2] == IDENTIFY_MARK else REPLY_LEN
+            if len(buf) < size:
+                break
+            reply: Reply
             try:
-                reply = StatusReply.decode(bytes(buf[:REPLY_LEN]))
+                raw = bytes(buf[:size])
+                reply = IdentifyReply.decode(raw) if size == IDENTIFY_LEN else StatusReply.decode(raw)
             except ValueError:
                 self.corrupt += 1
                 self.garbage_bytes += 1
                 del buf[:1]
                 continue
-            del buf[:REPLY_LEN]
+            del buf[:size]
             self.replies += 1
             out.append(reply)
         return out

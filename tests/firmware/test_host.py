@@ -286,7 +286,8 @@ def test_letter_rates_are_command_rates_in_codes(fw: FwHost) -> None:
 # --- the shared vectors ---------------------------------------------------------------
 
 
-def _vectors() -> list[tuple[int, str, bytes, bytes]]:
+def _vectors() -> list[tuple[int, str, list[bytes], bytes]]:
+    """(line, kind, byte runs of the left side split at ``..`` = 10 ms idle, right side)."""
     out = []
     for lineno, raw in enumerate(VECTORS.read_text(encoding="utf-8").splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
@@ -295,16 +296,16 @@ def _vectors() -> list[tuple[int, str, bytes, bytes]]:
         kind, _, rest = line.partition(" ")
         lhs, eq, rhs = rest.partition("=")
         assert kind in ("crc", "rx") and eq, f"{VECTORS}:{lineno}: expected 'crc ... = ..' or 'rx ... = ...'"
-        out.append((lineno, kind, bytes.fromhex(lhs), bytes.fromhex(rhs)))
+        out.append((lineno, kind, [bytes.fromhex(run) for run in lhs.split("..")], bytes.fromhex(rhs)))
     return out
 
 
 def test_vectors_file_crcs_are_crc8_smbus() -> None:
     vectors = _vectors()
     assert crc8_division(b"123456789") == 0xF4  # the CRC-8/SMBUS check value
-    for lineno, kind, lhs, rhs in vectors:
+    for lineno, kind, runs, rhs in vectors:
         if kind == "crc":
-            assert rhs == bytes([crc8_division(lhs)]), f"vectors.txt:{lineno}"
+            assert rhs == bytes([crc8_division(b"".join(runs))]), f"vectors.txt:{lineno}"
         else:
             for k in range(0, len(rhs), 9):
                 reply = rhs[k : k + 9]
@@ -313,10 +314,16 @@ def test_vectors_file_crcs_are_crc8_smbus() -> None:
 
 
 def test_vectors_replay_through_the_library(fw: FwHost) -> None:
-    for lineno, kind, lhs, rhs in _vectors():
+    idle_ticks = int(fw.lib.fwhost_tick_hz()) // 100  # ".." = 10 ms
+    for lineno, kind, runs, rhs in _vectors():
         if kind == "rx":
             fw.reset()
-            assert fw.rx(lhs) == rhs, f"vectors.txt:{lineno}"
+            got = b""
+            for i, run in enumerate(runs):
+                if i:
+                    fw.advance(idle_ticks)
+                got += fw.rx(run)
+            assert got == rhs, f"vectors.txt:{lineno}"
 
 
 # --- the generated fuzzy controller -----------------------------------------------------

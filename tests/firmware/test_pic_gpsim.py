@@ -186,8 +186,10 @@ def _run_session(target: str, res: BuildResult, tmp: Path) -> Session:
     s.run_until(ready + int(END_MS * CYCLES_PER_MS)).add("log off")
     out = run_gpsim(res.cod_path, s, timeout_s=300)
     assert "break cannot be set" not in out, out[:3000]
-    # The ISR clears TMR2IF once per tick: one PIR1 write per tick.
-    ticks = [w.cycle for w in parse_register_log(log, PIR1_ADDRESS[target])]
+    # The ISR clears TMR2IF once per tick: one PIR1 write per tick. gpsim also logs the
+    # UART's own TXIF update as a PIR1 write when it lands in the cycle of that BCF: count
+    # one tick per instruction cycle.
+    ticks = sorted({w.cycle for w in parse_register_log(log, PIR1_ADDRESS[target])})
     return Session(
         target=target,
         build=res,

@@ -24,11 +24,22 @@ class CrcVector:
     crc: int
 
 
+#: What ``..`` on the left of an rx vector stands for: the line idles this long.
+VECTOR_IDLE_S = 0.010
+
+
 @dataclass(frozen=True)
 class RxVector:
+    """One ``rx`` line: ``segments`` are the byte runs between ``..`` (10 ms idle) tokens."""
+
     line: int
-    rx: bytes
+    segments: tuple[bytes, ...]
     tx: bytes
+
+    @property
+    def rx(self) -> bytes:
+        """All bytes sent, without the idle times."""
+        return b"".join(self.segments)
 
 
 def _hex(tokens: list[str], where: str) -> bytes:
@@ -57,7 +68,14 @@ def load_vectors(path: Path = VECTORS) -> tuple[list[CrcVector], list[RxVector]]
                 raise ValueError(f"{where}: a crc line has exactly one byte after '='")
             crcs.append(CrcVector(number, _hex(left, where), value[0]))
         elif kind == "rx":
-            rxs.append(RxVector(number, _hex(left, where), _hex(right, where)))
+            segments: list[list[str]] = [[]]
+            for token in left:
+                if token == "..":
+                    segments.append([])
+                else:
+                    segments[-1].append(token)
+            runs = tuple(_hex(seg, where) for seg in segments)
+            rxs.append(RxVector(number, runs, _hex(right, where)))
         else:
             raise ValueError(f"{where}: unknown vector kind {kind!r} (expected crc or rx)")
     return crcs, rxs

@@ -29,13 +29,17 @@ uint8_t fwhost_step_level(uint8_t motor);    /* STEP pin level */
 uint8_t fwhost_led(uint8_t led);             /* LED level */
 uint32_t fwhost_ticks(void);                 /* ticks since reset */
 uint32_t fwhost_tx_pending(void);            /* bytes sent, not yet read */
+uint8_t fwhost_enabled(void);                /* drivers' OUTPUT ENABLE: 1 = outputs driven */
+uint32_t fwhost_enable_edges(void);          /* OUTPUT ENABLE changes since reset */
 /* Pin-timing violations since reset: a STEP level that lasted less than one
- * tick, or DIR changed in a tick with a STEP edge or while STEP was high. */
+ * tick, DIR changed in a tick with a STEP edge or while STEP was high, or a
+ * STEP rising edge while the outputs were released. */
 uint32_t fwhost_timing_violations(void);
 /* Configuration, for checking robot/stepgen.py against the build. */
 uint32_t fwhost_config_modulus(void);        /* phase accumulator modulus */
 uint32_t fwhost_config_ramp_ticks(void);
 uint32_t fwhost_config_watchdog_ramp_ticks(void);
 uint32_t fwhost_config_frame_timeout_ramp_ticks(void);
+uint32_t fwhost_config_oe_idle_ramp_ticks(void);
 
 #endif /* FUZZYTRACK_FWHOST_H */

@@ -24,6 +24,8 @@ typedef struct {
 
 static fwhost_motor_t motors[2];
 static uint8_t leds[2];
+static uint8_t enabled;
+static uint32_t enable_edges;
 static uint32_t ticks;
 static uint32_t violations;
 static uint8_t *tx_buf;
@@ -63,6 +65,9 @@ void hal_step(uint8_t motor, uint8_t level)
     }
     m->step = lv;
     m->step_edge_tick = ticks;
+    if (lv != 0u && enabled == 0u) {
+        violations++; /* a step the released driver would not make */
+    }
     if (lv != 0u) {
         m->pulses++;
         m->position += m->dir != 0u ? 1 : -1;
@@ -84,6 +89,16 @@ void hal_dir(uint8_t motor, uint8_t level)
     m->dir_edge_tick = ticks;
 }
 
+void hal_enable(uint8_t on)
+{
+    uint8_t lv = (uint8_t)(on != 0u);
+
+    if (lv != enabled) {
+        enable_edges++;
+    }
+    enabled = lv;
+}
+
 void hal_led(uint8_t led, uint8_t on)
 {
     leds[led != 0u ? 1 : 0] = (uint8_t)(on != 0u);
@@ -98,12 +113,14 @@ void fwhost_reset(void)
     motors[1].dir_edge_tick = FWHOST_NO_TICK;
     leds[0] = 0u;
     leds[1] = 0u;
+    enabled = 1u; /* as if floating high-active: app_init must release it */
     ticks = 0u;
     tx_len = 0u;
     tx_pos = 0u;
     app_init();
     /* app_init's own pin set-up is not a timing event. */
     violations = 0u;
+    enable_edges = 0u;
     motors[0].dir_edge_tick = FWHOST_NO_TICK;
     motors[1].dir_edge_tick = FWHOST_NO_TICK;
     motors[0].step_edge_tick = FWHOST_NO_TICK;
@@ -202,6 +219,16 @@ uint8_t fwhost_led(uint8_t led)
     return leds[led != 0u ? 1 : 0];
 }
 
+uint8_t fwhost_enabled(void)
+{
+    return enabled;
+}
+
+uint32_t fwhost_enable_edges(void)
+{
+    return enable_edges;
+}
+
 uint32_t fwhost_ticks(void)
 {
     return ticks;
@@ -230,4 +257,9 @@ uint32_t fwhost_config_watchdog_ramp_ticks(void)
 uint32_t fwhost_config_frame_timeout_ramp_ticks(void)
 {
     return FRAME_TIMEOUT_RAMP_TICKS;
+}
+
+uint32_t fwhost_config_oe_idle_ramp_ticks(void)
+{
+    return OE_IDLE_RAMP_TICKS;
 }

@@ -22,7 +22,9 @@ typedef char pic_check_fis_ram[(FW_RAM_FIS_FIRST == PIC_RAM_END)
 
 /* ---- UART rings ----------------------------------------------------------
  * Single producer / single consumer with uint8_t indices, so every index
- * update is one byte write and needs no interrupt lock; one slot stays empty
+ * update is one byte write and needs no interrupt lock (each index is
+ * computed in W or a scratch byte and stored once, never "x++; x &= mask",
+ * which would let the other side read an out-of-range index in between); one slot stays empty
  * to tell full from empty. Sizes are powers of two (index & mask) and small
  * because the 16F877A budget is 128 bytes of RAM:
  *  - RX 8: 7 bytes = 7.3 ms of line time at 9600 baud before a byte is lost,
@@ -51,6 +53,9 @@ FW_AT(PIC_RAM_TX_HEAD) static volatile uint8_t tx_head; /* written by the main l
 FW_AT(PIC_RAM_TX_TAIL) static volatile uint8_t tx_tail; /* written by the ISR */
 
 FW_AT(PIC_RAM_RX_LOST) uint8_t pic_rx_lost;
+#if defined(PIC_FAMILY_PIC14)
+FW_AT(PIC_RAM_PORTB_SHADOW) uint8_t pic_portb_shadow;
+#endif
 
 /* Ring slot access. On the pic14 the rings sit at fixed bank-0 addresses, so
  * a slot is reached through FSR/INDF with a one-byte address (IRP = 0 selects
@@ -101,8 +106,7 @@ void hal_uart_tx(uint8_t b)
 #else
     tx_buf[tx_head] = b;
 #endif
-    tx_head++;
-    tx_head &= PIC_TX_MASK;
+    tx_head = (uint8_t)((tx_head + 1u) & PIC_TX_MASK);
     PIE1bits.TXIE = 1; /* TXIF is set while TXREG is empty: the ISR sends */
 }
 
@@ -149,6 +153,17 @@ void hal_dir(uint8_t motor, uint8_t level)
         } else {
             PIC_DIR_R = 0;
         }
+    }
+}
+#endif
+
+#ifndef hal_enable
+void hal_enable(uint8_t on)
+{
+    if (on != 0u) {
+        PIC_OE_N = 0;
+    } else {
+        PIC_OE_N = 1;
     }
 }
 #endif
@@ -207,15 +222,20 @@ void pic_board_init(void)
     CMCON = 0x07;
 #endif
 
-    /* Drivers disabled (OE high) until STEP/DIR/mode pins are defined. */
+    /* Drivers released (OE high, as the board's pull-up held it through
+     * reset); the stepper enables them when a motor starts (stepper.h). */
     PIC_OUT_D = (uint8_t)(1u << PIC_OE_N_BIT);
     TRISD = (uint8_t)~((1u << PIC_LED0_BIT) | (1u << PIC_LED1_BIT) | (1u << PIC_OE_N_BIT));
     /* STEP low, DIR low, HALF-STEP low + ONE-PHASE low = two-phase drive. */
+#if defined(PIC_FAMILY_PIC14)
+    pic_portb_shadow = 0x00;
+    PORTB = pic_portb_shadow;
+#else
     PIC_OUT_B = 0x00;
+#endif
     TRISB = (uint8_t)~((1u << PIC_STEP_L_BIT) | (1u << PIC_DIR_L_BIT) | (1u << PIC_STEP_R_BIT)
                        | (1u << PIC_DIR_R_BIT) | (1u << PIC_HALF_STEP_BIT)
                        | (1u << PIC_ONE_PHASE_BIT));
-    PIC_OE_N = 0; /* enable both drivers */
 
     /* UART: RC6 must be an output for TX to drive the pin (TRISC6 = 0),
      * RC7 an input. */
@@ -264,8 +284,7 @@ uint8_t pic_rx_get(void)
 #else
     b = rx_buf[pic_rx_tail];
 #endif
-    pic_rx_tail++;
-    pic_rx_tail &= PIC_RX_MASK;
+    pic_rx_tail = (uint8_t)((pic_rx_tail + 1u) & PIC_RX_MASK);
     return b;
 }
 
@@ -374,8 +393,7 @@ void __interrupt() pic_isr(void)
 #else
             TXREG = tx_buf[tx_tail];
 #endif
-            tx_tail++;
-            tx_tail &= PIC_TX_MASK;
+            tx_tail = (uint8_t)((tx_tail + 1u) & PIC_TX_MASK);
         }
     }
 }

@@ -21,11 +21,20 @@
  *   39/40 RB6/RB7  (ICSP PGC/PGD, left free)
  *   19    RD0      LED 0 (red), active high
  *   20    RD1      LED 1 (red), active high
- *   21    RD2      OUTPUT ENABLE, both drivers  #1/#2 pin 15, active low: high until the
- *                                               firmware has set DIR/STEP/mode pins
+ *   21    RD2      OUTPUT ENABLE, both drivers  #1/#2 pin 15, active low: released (high)
+ *                                               from reset until a motor starts, and again
+ *                                               when both stand still (config.h OE_IDLE_*)
+ *                                               or the link watchdog stopped them
  *   25    RC6      UART TX -> host RX           9600 8N1
  *   26    RC7      UART RX <- host TX
  *   13/14 OSC1/2   20 MHz crystal, HS mode
+ *
+ * External pull-up on RD2 (required): while the chip is in reset (power-up,
+ * MCLR, brown-out) and until pic_board_init() runs, every port pin is an
+ * input and OUTPUT ENABLE would float, so the drivers could energise the coils
+ * and take noise on STEP for steps. A 10 kohm resistor from RD2 / pin 15 of
+ * both UCN5804Bs to +5 V holds the outputs released then; the firmware drives
+ * RD2 high (released) first thing and low only when a motor starts.
  *
  * Compiler glue: SDCC (pic14/pic16) is the compiler used here; the XC8
  * spellings are given where they differ so that the HAL ports by editing only
@@ -126,7 +135,8 @@ void pic_tx_discard(void); /* bench: drop the queued TX bytes */
 #define PIC_RAM_TX_TAIL (FW_RAM_HAL_FIRST + 3)
 #define PIC_RAM_RX_LOST (FW_RAM_HAL_FIRST + 4)
 #define PIC_RAM_ISR_NEXT (FW_RAM_HAL_FIRST + 5)
-#define PIC_RAM_RX_BUF (FW_RAM_HAL_FIRST + 6) /* PIC_RX_SIZE bytes */
+#define PIC_RAM_PORTB_SHADOW (FW_RAM_HAL_FIRST + 6)
+#define PIC_RAM_RX_BUF (FW_RAM_HAL_FIRST + 7) /* PIC_RX_SIZE bytes */
 #define PIC_RAM_TX_BUF (PIC_RAM_RX_BUF + 8)   /* PIC_TX_SIZE bytes */
 #define PIC_RAM_END (PIC_RAM_TX_BUF + 8)
 typedef char pic_check_ram_map[(PIC_RAM_END <= FW_RAM_BANK0_END) ? 1 : -1];
@@ -135,6 +145,14 @@ typedef char pic_check_ram_map[(PIC_RAM_END <= FW_RAM_BANK0_END) ? 1 : -1];
 FW_AT(PIC_RAM_RX_HEAD) extern volatile uint8_t pic_rx_head;
 FW_AT(PIC_RAM_RX_TAIL) extern volatile uint8_t pic_rx_tail;
 #define PIC_RX_READY() (pic_rx_head != pic_rx_tail)
+
+/* PIC16F877A: what PORTB should hold; every write to the STEP/DIR/mode pins
+ * sets a bit here and copies the byte to PORTB (pic_pins.h: no
+ * read-modify-write of the port). Written in the ISR and, before interrupts
+ * run, by the init code. */
+#if defined(PIC_FAMILY_PIC14)
+FW_AT(PIC_RAM_PORTB_SHADOW) extern uint8_t pic_portb_shadow;
+#endif
 
 /* Bytes lost to a full RX ring or a UART overrun since start (wraps); a HAL
  * diagnostic, not part of the protocol's counters. */

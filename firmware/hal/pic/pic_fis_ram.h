@@ -11,7 +11,7 @@
 #define FUZZYTRACK_PIC_FIS_RAM_H
 
 #if defined(__SDCC_pic14)
-#define FW_RAM_FIS_FIRST 0x56
+#define FW_RAM_FIS_FIRST 0x5D
 #define FIS_RAM_AT(offset) __at(FW_RAM_FIS_FIRST + (offset))
 #endif
 /* Not on the PIC18: SDCC 4.2.0's pic16 port emits every static __at variable

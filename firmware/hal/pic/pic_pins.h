@@ -28,9 +28,27 @@
 
 /* Written as one conditional expression rather than if/else so that SDCC
  * folds a constant motor and level into a single BSF/BCF without "unreachable
- * code" warnings for the dead branch. */
+ * code" warnings for the dead branch.
+ *
+ * PIC16F877A: PORTB has no output latch register, and BSF/BCF on PORTB read
+ * the PINS, modify one bit and write all eight back. A STEP line loaded by the
+ * driver's input and a long cable can still read low a few cycles after it was
+ * driven high, so a BCF on another bit two instructions after "BSF STEP"
+ * would write that STEP back low and cut the pulse. So the bits are set in a
+ * RAM shadow (pic_portb_shadow, pic_board.h) and the whole byte is copied to
+ * PORTB: the port is never read. The PIC18 writes LATB, its output latch,
+ * which has no such hazard. */
+#if defined(PIC_FAMILY_PIC14)
+#define PIC_PORT_B_SET(mask, on) \
+    do { \
+        pic_portb_shadow = (uint8_t)(((on) != 0u) ? (uint8_t)(pic_portb_shadow | (mask)) \
+                                                  : (uint8_t)(pic_portb_shadow & (uint8_t)~(mask))); \
+        PORTB = pic_portb_shadow; \
+    } while (0)
+#else
 #define PIC_PORT_B_SET(mask, on) \
     (PIC_OUT_B = (uint8_t)(((on) != 0u) ? (uint8_t)(PIC_OUT_B | (mask)) : (uint8_t)(PIC_OUT_B & (uint8_t)~(mask))))
+#endif
 
 #define hal_step(motor, level) \
     do { \
@@ -40,6 +58,14 @@
 #define hal_dir(motor, level) \
     do { \
         PIC_PORT_B_SET(PIC_DIR_MASK(motor), (level)); \
+    } while (0)
+
+/* The drivers' OUTPUT ENABLE on RD2, active low (pic_board.h): the callers
+ * pass a constant, so one BSF/BCF. PORTD's other outputs are the LEDs, which
+ * have no edge timing, so its read-modify-write is harmless. */
+#define hal_enable(on) \
+    do { \
+        PIC_OE_N = ((on) != 0u) ? 0 : 1; \
     } while (0)
 
 /* LEDs on port D (active high); the callers pass constants, so this is one

@@ -10,7 +10,7 @@ import pytest
 from fuzzy import CommandRates
 from fuzzytrack.robot import protocol as P
 from tests.fuzzytrack.chipmodel import ChipModel
-from tests.fuzzytrack.helpers import REPO, VECTORS, CrcVector, RxVector, load_vectors
+from tests.fuzzytrack.helpers import REPO, VECTOR_IDLE_S, VECTORS, CrcVector, RxVector, load_vectors
 
 PROTOCOL_MD = REPO / "firmware" / "PROTOCOL.md"
 
@@ -93,7 +93,10 @@ def test_rx_vectors_agree_with_the_protocol_model() -> None:
         if _needs_fis(v.rx):
             continue
         chip = ChipModel()
-        chip.rx(v.rx)
+        for i, segment in enumerate(v.segments):
+            if i:
+                chip.advance_ticks(round(VECTOR_IDLE_S * chip.tick_hz))
+            chip.rx(segment)
         assert chip.tx_read() == v.tx, f"vectors.txt:{v.line}: {v.rx.hex(' ')}"
         checked += 1
     assert checked > 0

@@ -17,7 +17,7 @@ from fuzzytrack.robot.backends.gpsim import GpsimFirmware
 from fuzzytrack.robot.backends.host import HostFirmware
 from fuzzytrack.robot.link import SerialLink
 from fuzzytrack.robot.virtual import VirtualRobot
-from tests.fuzzytrack.helpers import VECTORS, RxVector, load_vectors
+from tests.fuzzytrack.helpers import VECTOR_IDLE_S, VECTORS, RxVector, load_vectors
 
 #: The installed console script, as users run it.
 FUZZYTRACK = str(Path(sys.executable).parent / "fuzzytrack")
@@ -33,7 +33,10 @@ def test_host_firmware_answers_every_rx_vector(host_firmware: HostFirmware) -> N
     """The ctypes binding delivers the bytes and reads the replies the vectors expect."""
     for v in _vectors():
         host_firmware.reset()
-        host_firmware.rx(v.rx)
+        for i, segment in enumerate(v.segments):
+            if i:
+                host_firmware.advance_ticks(round(VECTOR_IDLE_S * host_firmware.tick_hz))
+            host_firmware.rx(segment)
         assert host_firmware.tx_read() == v.tx, f"vectors.txt:{v.line}: {v.rx.hex(' ')}"
 
 
@@ -48,7 +51,11 @@ def test_every_rx_vector_through_the_pty(host_firmware: HostFirmware) -> None:
                 with robot._lock:  # reset between vectors, as the vectors file requires
                     host_firmware.reset()
                 port.reset_input_buffer()
-                port.write(v.rx)
+                for i, segment in enumerate(v.segments):
+                    if i:
+                        port.flush()
+                        time.sleep(3 * VECTOR_IDLE_S)  # at least the vector's idle time
+                    port.write(segment)
                 got = port.read(len(v.tx)) if v.tx else b""
                 time.sleep(0.005)
                 got += port.read(port.in_waiting)
@@ -127,7 +134,11 @@ def test_cli_gpsim_without_toolchain_says_how_to_install(tmp_path: Path) -> None
 @pytest.mark.toolchain
 def test_gpsim_runs_the_real_hex_over_the_pty(pic_hex: Path) -> None:
     """The SDCC-built PIC16F877A hex in gpsim answers the shared vectors' legacy and crisp cases."""
-    vectors = [v for v in _vectors() if v.tx and len(v.rx) in (1, P.MEASUREMENT_LEN, P.RATE_LEN)][:12]
+    vectors = [
+        v
+        for v in _vectors()
+        if v.tx and len(v.segments) == 1 and len(v.rx) in (1, P.MEASUREMENT_LEN, P.RATE_LEN)
+    ][:12]
     fw = GpsimFirmware(hex_path=pic_hex)
     try:
         with VirtualRobot(fw) as robot, SerialLink(robot.path, stderr=None) as link:
