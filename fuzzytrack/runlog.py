@@ -136,6 +136,13 @@ class LinkTotals:
         Messages written, messages whose status reply arrived, corrupt replies (bad
         CRC), messages given up on without a reply, messages that could not be written
         (port down), successful reconnections.
+    disconnects, unmatched, garbage_bytes, late : int
+        On the host: times the port vanished, replies that answered no message, received
+        bytes that were no part of a valid reply, replies that arrived after their message
+        had expired (counted in ``acked``, no longer in ``lost``).
+    chip_rx_dropped, chip_frame_errors : int
+        The chip's ``rx_dropped`` and ``frame_errors`` (uint8, wrapping on the wire)
+        unwrapped: summed changes between successive status replies since the link opened.
     """
 
     sent: int = 0
@@ -144,6 +151,12 @@ class LinkTotals:
     lost: int = 0
     unsent: int = 0
     reconnects: int = 0
+    disconnects: int = 0
+    unmatched: int = 0
+    garbage_bytes: int = 0
+    late: int = 0
+    chip_rx_dropped: int = 0
+    chip_frame_errors: int = 0
 
 
 @dataclass(slots=True, kw_only=True)

@@ -16,9 +16,11 @@ def register(sub: Any) -> None:
         help="run the tracking loop: frames -> detector -> controller -> serial -> PIC, logged",
         description=(
             "Run the real-time loop on a camera or a video and drive the robot over a serial port. "
-            "Crisp sends the paper's command bytes, fuzzy sends rate frames; --on-chip sends "
-            "measurement frames and lets the PIC decide. Ctrl-C or the end of the source stops "
-            "the motors, closes the log and prints a summary."
+            "Crisp sends the paper's command letters inside CRC'd command frames (--legacy: the "
+            "paper's bare bytes), fuzzy sends rate frames; --on-chip sends measurement frames and "
+            "lets the PIC decide. Ctrl-C, SIGTERM, SIGHUP or the end of the source stops the motors, "
+            "closes the log and prints a summary. Exits 1 when the robot never acknowledged, was "
+            "lost for most of the run or did not confirm the stop."
         ),
     )
     p.add_argument("--source", required=True, metavar="0|FILE", help="camera index, video, image or folder")
@@ -33,7 +35,24 @@ def register(sub: Any) -> None:
     p.add_argument("--rules", metavar="RULES", help=f"{RULES_HELP}, for --controller fuzzy or fuzzy-fixed")
     add_engine_option(p)
     p.add_argument("--on-chip", action="store_true", help="send measurement frames; the PIC decides")
+    p.add_argument(
+        "--legacy",
+        action="store_true",
+        help="crisp: send the paper's single command bytes (no check) instead of command frames",
+    )
+    p.add_argument(
+        "--framed-only",
+        action="store_true",
+        help="ask the robot to ignore the paper's single bytes from now until its reset",
+    )
+    p.add_argument(
+        "--expect-tables",
+        metavar="FILE",
+        help="fuzzy_tables.c the robot must run (checked against its identify reply; default: any, "
+        "then the same after a reconnection)",
+    )
     p.add_argument("--log", required=True, metavar="FILE", help="run log to write (JSON Lines)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --log file")
     p.add_argument("--display", action="store_true", help="show the frames with the detection (needs a GUI)")
     p.add_argument(
         "--detector",
@@ -57,6 +76,13 @@ def register(sub: Any) -> None:
         metavar="MS",
         help="longest wait for each status reply within its frame (default: the frame period; "
         "0: do not wait, match each reply on the next frame)",
+    )
+    p.add_argument(
+        "--ack-timeout-ms",
+        type=float,
+        metavar="MS",
+        help="a message with no status reply after this long counts as lost (a later reply still "
+        "counts, as late); default from the baud rate and frame sizes (320 ms at 9600 baud)",
     )
     p.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
     p.add_argument(
@@ -127,12 +153,24 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(f"--frame-period-ms must be positive, got {args.frame_period_ms}")
     if args.ack_wait_ms is not None and args.ack_wait_ms < 0:
         raise CliError(f"--ack-wait-ms must be >= 0, got {args.ack_wait_ms}")
+    if args.ack_timeout_ms is not None and not args.ack_timeout_ms > 0:
+        raise CliError(f"--ack-timeout-ms must be positive, got {args.ack_timeout_ms}")
+    if args.legacy and args.on_chip:
+        raise CliError("--legacy applies only without --on-chip (a crisp host controller)")
+    _check_log_path(args)
+    expected_hash = None
+    if args.expect_tables is not None:
+        from fuzzytrack.robot.protocol import tables_hash
+
+        expected_hash = tables_hash(args.expect_tables)
     controller = make_controller(args.controller, rules=args.rules)
     rule_file = args.rules if args.rules is not None else getattr(controller, "rule_file", None)
     detector = _make_detector(args.detector, args.ball_model)
     source = open_source(args.source)
     display = _opencv_display() if args.display else None
-    mode = default_mode(controller.kind, on_chip=args.on_chip)
+    if args.legacy and controller.kind != "letters":
+        raise CliError(f"--legacy sends command letters: --controller {args.controller} decides wheel rates")
+    mode = default_mode(controller.kind, on_chip=args.on_chip, legacy=args.legacy)
     Path(args.log).parent.mkdir(parents=True, exist_ok=True)
 
     robot: VirtualRobot | None = None
@@ -151,7 +189,14 @@ def run(args: argparse.Namespace) -> int:
                     file=sys.stderr,
                 )
         if port != "none":
-            link = SerialLink(port, baudrate=args.baud, write_timeout_s=args.frame_period_ms / 1000)
+            link = SerialLink(
+                port,
+                baudrate=args.baud,
+                write_timeout_s=args.frame_period_ms / 1000,
+                ack_timeout_s=args.ack_timeout_ms / 1000 if args.ack_timeout_ms is not None else None,
+                expected_tables_hash=expected_hash,
+                framed_only=args.framed_only,
+            )
         summary = run_track(
             source,
             detector=detector,
@@ -178,12 +223,36 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary.to_dict()))
     else:
         print(summary.format())
-    if summary.motors_stopped is False:
-        print(
-            "fuzzytrack track: warning: the robot did not confirm the stop command; "
-            "its link watchdog stops the motors 500 ms after the last valid message",
-            file=sys.stderr,
-        )
     if summary.failed:
         raise CliError(f"stopped early: {summary.stop_reason}")
+    problem = summary.problem()
+    if problem is not None:
+        raise CliError(problem)
     return 0
+
+
+def _check_log_path(args: argparse.Namespace) -> None:
+    """Refuse a ``--log`` that is one of the inputs, or that exists without ``--overwrite``."""
+    import os
+    from pathlib import Path
+
+    from fuzzytrack.cli import CliError
+
+    log = Path(args.log)
+    inputs = {
+        "--source": args.source,
+        "--rules": args.rules,
+        "--ball-model": args.ball_model,
+        "--expect-tables": args.expect_tables,
+    }
+    for option, value in inputs.items():
+        if value is None:
+            continue
+        other = Path(value)
+        same = log.resolve() == other.resolve()
+        if not same and log.exists() and other.exists():
+            same = os.path.samefile(log, other)
+        if same:
+            raise CliError(f"--log {args.log} is the {option} input: choose another run log file")
+    if log.exists() and not args.overwrite:
+        raise CliError(f"--log {args.log} exists: pass --overwrite to replace it, or choose another file")

@@ -7,7 +7,9 @@ One iteration per frame:
 3. decide (:class:`fuzzy.Decision`) with the host controller;
 4. send one message, chosen by the :data:`MODES` entry:
 
-   * ``legacy``: the paper's command byte (crisp controller on the host);
+   * ``command`` (the default for the crisp controller): the paper's command letter inside a
+     CRC'd command frame, so line noise cannot drive the motors;
+   * ``legacy``: the paper's single command byte, unchecked (asked for explicitly);
    * ``rates``: a rate frame with the host's quantised wheel rates (fuzzy on the host);
    * ``on-chip``: a measurement frame; the PIC runs its own crisp rule or fuzzy tables
      (the host decision is still logged, the chip's is in the link record);
@@ -16,16 +18,21 @@ One iteration per frame:
    period; a late reply is matched on a later frame);
 5. write one :class:`fuzzytrack.runlog.FrameRecord`, flushed.
 
-At the end of the source, on Ctrl-C or on a failure, the loop sends ``S`` until the chip
-confirms zero rates (a bounded number of tries), waits for outstanding replies, writes a
-``stop`` event and returns a :class:`TrackSummary`.
+At the end of the source, on Ctrl-C, SIGTERM or SIGHUP (handled alike while the loop
+runs in the main thread) or on a failure, the loop sends ``S`` (a command frame; the legacy
+byte in ``legacy`` mode) until the chip confirms zero rates (a bounded number of tries),
+waits for outstanding replies, writes a ``stop`` event and returns a :class:`TrackSummary`,
+whose :meth:`TrackSummary.problem` says when the run must count as failed (the robot never
+acknowledged, was lost most of the run, or did not confirm the stop).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -35,7 +42,7 @@ from typing import Any, Final, Literal, Protocol, TextIO
 from fuzzy.controller import Controller, ControllerKind
 from fuzzy.decision import Decision
 from fuzzytrack.robot.link import SerialLink
-from fuzzytrack.robot.protocol import encode_legacy, encode_measurement, encode_rates
+from fuzzytrack.robot.protocol import encode_command, encode_legacy, encode_measurement, encode_rates
 from fuzzytrack.runlog import FrameRecord, RunHeader, RunLogWriter
 from vision.detection import Detection
 
@@ -50,9 +57,21 @@ __all__ = [
     "sha256_of",
 ]
 
-Mode = Literal["legacy", "rates", "on-chip"]
+Mode = Literal["command", "legacy", "rates", "on-chip"]
 #: How decisions reach the chip (see the module docstring).
-MODES: Final[tuple[Mode, ...]] = ("legacy", "rates", "on-chip")
+MODES: Final[tuple[Mode, ...]] = ("command", "legacy", "rates", "on-chip")
+#: Signals that stop a run like Ctrl-C (motors stopped, log closed, summary).
+STOP_SIGNALS: Final[tuple[signal.Signals, ...]] = (signal.SIGTERM, signal.SIGHUP)
+#: A run in which the link was down for more than this share of the frames failed.
+LOST_SHARE_LIMIT: Final = 0.5
+
+
+class _StopSignal(BaseException):
+    """Raised in the loop by a stop signal's handler (a BaseException, like KeyboardInterrupt)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.name = signal.Signals(signum).name
 
 
 class FrameLike(Protocol):
@@ -77,15 +96,17 @@ class DetectorLike(Protocol):
     def detect(self, image: Any) -> Detection: ...
 
 
-def default_mode(kind: ControllerKind, *, on_chip: bool) -> Mode:
-    """``on-chip`` when asked; else ``legacy`` for letters, ``rates`` for rates.
+def default_mode(kind: ControllerKind, *, on_chip: bool, legacy: bool = False) -> Mode:
+    """``on-chip`` when asked; else ``command`` for letters (``legacy`` when asked), ``rates`` for rates.
 
     ``kind`` is the controller's :attr:`fuzzy.controller.Controller.kind`: the crisp
     controller decides command letters, the fuzzy ones wheel rates.
     """
     if on_chip:
         return "on-chip"
-    return "legacy" if kind == "letters" else "rates"
+    if kind == "letters":
+        return "legacy" if legacy else "command"
+    return "rates"
 
 
 def message_for(
@@ -95,20 +116,20 @@ def message_for(
 
     Parameters
     ----------
-    mode : {'legacy', 'rates', 'on-chip'}
+    mode : {'command', 'legacy', 'rates', 'on-chip'}
     seq : int
         Frame sequence number (mod 256) for frames; unused by legacy bytes.
     decision : Decision
-        The host controller's decision (``legacy`` needs a command letter).
+        The host controller's decision (``command`` and ``legacy`` need a command letter).
     detection : Detection
         The measurement (``on-chip``).
     fuzzy_on_chip : bool
         For ``on-chip``: ask the chip's fuzzy controller rather than its crisp rule.
     """
-    if mode == "legacy":
+    if mode in ("command", "legacy"):
         if decision.command is None:
-            raise ValueError("mode 'legacy' needs a controller that decides command letters (crisp)")
-        return encode_legacy(decision.command)
+            raise ValueError(f"mode {mode!r} needs a controller that decides command letters (crisp)")
+        return encode_legacy(decision.command) if mode == "legacy" else encode_command(seq, decision.command)
     if mode == "rates":
         return encode_rates(seq, decision.left_rate, decision.right_rate)
     if mode == "on-chip":
@@ -138,6 +159,12 @@ class TrackSummary:
     commands_sent, acked, lost, corrupt, unsent, reconnects, link_errors : int
         The link's counters at the end (:class:`fuzzytrack.robot.link.LinkCounters`), the stop
         command included.
+    late, unmatched, disconnects, garbage_bytes, chip_rx_dropped, chip_frame_errors : int
+        More of the link's counters (the chip's unwrapped).
+    frames_disconnected : int
+        Frames at whose end the link was down.
+    robot : str or None
+        The robot's identify reply in words, when it answered one.
     acked_in_frame : int
         Frames whose own message was acknowledged before the next frame (the rest were
         acknowledged late, or lost).
@@ -164,6 +191,14 @@ class TrackSummary:
     reconnects: int
     link_errors: int
     acked_in_frame: int
+    late: int
+    unmatched: int
+    disconnects: int
+    garbage_bytes: int
+    chip_rx_dropped: int
+    chip_frame_errors: int
+    frames_disconnected: int
+    robot: str | None
     mean_loop_ms: float
     max_loop_ms: float
     mean_detect_ms: float
@@ -174,8 +209,28 @@ class TrackSummary:
 
     @property
     def failed(self) -> bool:
-        """The run ended because of a failure (not the end of the source or Ctrl-C)."""
-        return self.stop_reason not in ("end of source", "interrupted")
+        """The run ended because of a failure (not the end of the source, Ctrl-C or a stop signal)."""
+        return self.stop_reason != "end of source" and not self.stop_reason.startswith("interrupted")
+
+    def problem(self) -> str | None:
+        """Why this run with a robot did not work although it ended normally (None: it did).
+
+        The robot never acknowledged a message; or the link was down for most frames; or the
+        chip did not confirm the stop command (its watchdog stops the motors 500 ms after the
+        last valid message, but nothing confirmed that it heard the stop).
+        """
+        if self.motors_stopped is None:
+            return None
+        if self.commands_sent > 0 and self.acked == 0:
+            return f"the robot never acknowledged a message (0 of {self.commands_sent} sent)"
+        if self.frames and self.frames_disconnected > LOST_SHARE_LIMIT * self.frames:
+            return f"the link to the robot was down for {self.frames_disconnected} of {self.frames} frames"
+        if self.motors_stopped is False:
+            return (
+                "motors stopped: NOT CONFIRMED: the robot did not acknowledge the stop command "
+                "(its link watchdog stops the motors 500 ms after the last valid message)"
+            )
+        return None
 
     def format(self) -> str:
         """Human-readable multi-line summary."""
@@ -187,7 +242,10 @@ class TrackSummary:
                 f"commands sent: {self.commands_sent}  acked: {self.acked}  lost: {self.lost}  "
                 f"corrupt: {self.corrupt}  unsent: {self.unsent}  reconnects: {self.reconnects}",
                 f"link errors: {self.link_errors}  frames acknowledged within the frame: "
-                f"{self.acked_in_frame}",
+                f"{self.acked_in_frame}  late replies: {self.late}  unmatched: {self.unmatched}  "
+                f"disconnects: {self.disconnects} (down for {self.frames_disconnected} frames)",
+                f"chip: rx_dropped {self.chip_rx_dropped}  frame_errors {self.chip_frame_errors}  "
+                f"robot: {self.robot or 'not identified'}",
                 f"mean loop time: {self.mean_loop_ms:.3f} ms (max {self.max_loop_ms:.3f}; "
                 f"detection {self.mean_detect_ms:.3f}, everything else {self.mean_overhead_ms:.3f})",
                 f"log: {self.log_path}",
@@ -206,10 +264,14 @@ def _params_of(detector: object) -> dict[str, Any]:
     return {}
 
 
-def _stop_motors(link: SerialLink, *, tries: int, wait_s: float) -> bool:
-    """Send ``S`` until a reply confirms both target rates are zero; reconnects if needed."""
-    for _ in range(tries):
-        reply = link.exchange(encode_legacy("S"), timeout_s=wait_s)
+def _stop_motors(link: SerialLink, *, tries: int, wait_s: float, legacy: bool, seq: int) -> bool:
+    """Send ``S`` until a reply confirms both target rates are zero; reconnects if needed.
+
+    A command frame (a framed-only chip ignores the legacy byte); the paper's byte in legacy mode.
+    """
+    for i in range(tries):
+        message = encode_legacy("S") if legacy else encode_command(seq + i, "S")
+        reply = link.exchange(message, timeout_s=wait_s)
         if reply is not None and reply.left_rate_q == 0 and reply.right_rate_q == 0:
             return True
         if not link.connected:
@@ -252,7 +314,7 @@ def run_track(
     log_path : path
         Run log to write (JSON Lines, :mod:`fuzzytrack.runlog`); opened at the first frame,
         whose size goes into the header.
-    mode : {'legacy', 'rates', 'on-chip'}
+    mode : {'command', 'legacy', 'rates', 'on-chip'}
         What is sent per frame (:func:`default_mode`).
     source_name : str
         For the header.
@@ -306,6 +368,16 @@ def run_track(
     if link is not None:
         link.on_event = on_event
 
+    # SIGTERM and SIGHUP stop the loop like Ctrl-C (only the main thread may set handlers).
+    previous_handlers: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+
+        def on_signal(signum: int, _frame: object) -> None:
+            raise _StopSignal(signum)
+
+        for stop_signal in STOP_SIGNALS:
+            previous_handlers[stop_signal] = signal.signal(stop_signal, on_signal)
+
     def open_log(width: int, height: int) -> RunLogWriter:
         rf = str(rule_file) if rule_file is not None else None
         header = RunHeader(
@@ -327,7 +399,7 @@ def run_track(
         pending_events.clear()
         return w
 
-    frames_done = detections = acked_in_frame = 0
+    frames_done = detections = acked_in_frame = frames_disconnected = 0
     loop_total = detect_total = 0.0
     loop_max = 0.0
     seq = 0
@@ -395,6 +467,7 @@ def run_track(
             frames_done += 1
             detections += int(found)
             acked_in_frame += int(acked)
+            frames_disconnected += int(link is not None and not link.connected)
             go_on = display(frame, detection, decision) if display is not None else True
             dt = clock() - t0  # the whole iteration, log write and display included
             loop_total += dt
@@ -405,6 +478,8 @@ def run_track(
                 break
     except KeyboardInterrupt:
         stop_reason = "interrupted"
+    except _StopSignal as stop:
+        stop_reason = f"interrupted ({stop.name})"
     except BaseException as exc:
         stop_reason = f"error: {type(exc).__name__}: {exc}"
         failure = exc
@@ -413,8 +488,13 @@ def run_track(
             writer = open_log(0, 0)
         motors_stopped: bool | None = None
         try:
+            # A second signal while stopping must not cut the stop short: ignore them now.
+            for signum in previous_handlers:
+                signal.signal(signum, signal.SIG_IGN)
             if link is not None:
-                motors_stopped = _stop_motors(link, tries=stop_tries, wait_s=max(wait_s, 0.05))
+                motors_stopped = _stop_motors(
+                    link, tries=stop_tries, wait_s=max(wait_s, 0.05), legacy=mode == "legacy", seq=seq
+                )
                 link.drain(link.ack_timeout_s)
             writer.event(
                 clock() - t_start,
@@ -424,6 +504,8 @@ def run_track(
             )
         finally:
             writer.close()
+            for signum, handler in previous_handlers.items():
+                signal.signal(signum, handler)
     if failure is not None:
         raise failure
     c = link.counters if link is not None else None
@@ -439,6 +521,14 @@ def run_track(
         reconnects=c.reconnects if c else 0,
         link_errors=c.errors if c else 0,
         acked_in_frame=acked_in_frame,
+        late=c.late if c else 0,
+        unmatched=c.unmatched if c else 0,
+        disconnects=c.disconnects if c else 0,
+        garbage_bytes=c.garbage_bytes if c else 0,
+        chip_rx_dropped=c.chip_rx_dropped if c else 0,
+        chip_frame_errors=c.chip_frame_errors if c else 0,
+        frames_disconnected=frames_disconnected,
+        robot=link.identity.describe() if link is not None and link.identity is not None else None,
         mean_loop_ms=loop_total / n * 1e3,
         max_loop_ms=loop_max * 1e3,
         mean_detect_ms=detect_total / n * 1e3,

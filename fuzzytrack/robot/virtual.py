@@ -8,6 +8,13 @@ gpsim), whose transmitted bytes are written back.  The host side cannot tell it 
 the USB-serial adapter of the real robot: it is opened by path through pyserial like
 any port.
 
+The line's timing is emulated by default (``line_baud``, 9600 like the PIC's UART): each
+byte the host writes reaches the firmware one byte time (10 bits) after the previous one,
+and the firmware's bytes go back to the host at the same pace, so replies come as late
+as on the real cable (a 9-byte reply takes 9.4 ms) and the chip sees the gaps between
+bytes that its gap rule (PROTOCOL.md) looks at.  The gpsim back end models its UART
+itself, so it is served without this.
+
 ``link_path`` makes a symlink to the current slave device; :meth:`VirtualRobot.reopen`
 closes the pty and opens a fresh one behind the same symlink, which is how tests pull
 the cable out and plug it back in.
@@ -20,7 +27,9 @@ import select
 import threading
 import time
 import tty
+from collections import deque
 from pathlib import Path
+from typing import Literal
 
 from fuzzytrack.robot.backends import FirmwareBackend, MotorState
 
@@ -39,6 +48,10 @@ class VirtualRobot:
         reconnect after :meth:`reopen`.
     poll_s : float
         Longest wait for host bytes before the firmware's clock is advanced again.
+    line_baud : int, None or 'auto'
+        Emulate a UART line at this baud rate (8N1: 10 bits a byte) in both directions;
+        None delivers bytes as they come. ``'auto'``: 9600, except for a back end that
+        models its UART itself (gpsim).
 
     Examples
     --------
@@ -47,11 +60,24 @@ class VirtualRobot:
     """
 
     def __init__(
-        self, backend: FirmwareBackend, *, link_path: str | Path | None = None, poll_s: float = 0.002
+        self,
+        backend: FirmwareBackend,
+        *,
+        link_path: str | Path | None = None,
+        poll_s: float = 0.002,
+        line_baud: int | Literal["auto"] | None = "auto",
     ) -> None:
         self.backend = backend
         self.link_path = Path(link_path) if link_path is not None else None
         self.poll_s = poll_s
+        if line_baud == "auto":
+            line_baud = None if backend.name == "gpsim" else 9600
+        if line_baud is not None and line_baud <= 0:
+            raise ValueError(f"line_baud must be positive, got {line_baud}")
+        #: The emulated line's baud rate (None: no line timing).
+        self.line_baud: int | None = line_baud
+        self._rx_line: deque[tuple[float, int]] = deque()
+        self._tx_line: deque[tuple[float, int]] = deque()
         self._lock = threading.Lock()
         self._master: int | None = None
         self._slave: int | None = None
@@ -147,6 +173,16 @@ class VirtualRobot:
         with self._lock:
             self._inject += data
 
+    def wait_idle(self, timeout_s: float = 1.0) -> bool:
+        """Wait until no byte is on the emulated line either way; False on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self._lock:
+                if not self._rx_line and not self._tx_line:
+                    return True
+            time.sleep(self.poll_s)
+        return False
+
     def motors(self) -> MotorState:
         """The back end's motor state (thread-safe)."""
         with self._lock:
@@ -171,8 +207,13 @@ class VirtualRobot:
 
     def _serve_loop(self) -> None:
         hz = self.backend.tick_hz
-        last = time.monotonic()
-        carry = 0.0
+        # Firmware ticks per byte on the emulated line (0: bytes go through at once).
+        byte_ticks = hz * 10 / self.line_baud if self.line_baud is not None else 0.0
+        start = time.monotonic()
+        done = 0  # firmware ticks run so far
+        rx_queue = self._rx_line  # (tick its last bit arrives, byte)
+        tx_queue = self._tx_line  # (tick its last bit has gone out, byte)
+        rx_free = tx_free = 0.0  # when the line is free for the next byte, in ticks
         while not self._stop.is_set():
             master = self._master
             data = b""
@@ -191,21 +232,37 @@ class VirtualRobot:
                     except OSError:  # EIO: no client has the slave open; nothing to read
                         data = b""
             with self._lock:
-                now = time.monotonic()
-                # Wall-clock ticks, keeping the fraction so no time is lost to rounding.
-                carry += (now - last) * hz
-                last = now
-                ticks = int(carry)
-                carry -= ticks
-                if ticks:
-                    self.backend.advance_ticks(ticks)
+                # Wall-clock ticks since start (no time is lost to rounding).
+                now = int((time.monotonic() - start) * hz)
                 if data:
                     self.rx_bytes += len(data)
-                    self.backend.rx(data)
-                out = bytes(self._inject) + self.backend.tx_read()
+                    for b in data:
+                        rx_free = max(rx_free, float(done)) + byte_ticks
+                        rx_queue.append((rx_free, b))
+                while True:
+                    due = int(rx_queue[0][0]) if rx_queue else None
+                    upto = min(due, now) if due is not None else now
+                    if upto > done:
+                        self.backend.advance_ticks(upto - done)
+                        done = upto
+                    if due is None or due > now:
+                        break
+                    burst = bytearray()
+                    while rx_queue and int(rx_queue[0][0]) <= done:
+                        burst.append(rx_queue.popleft()[1])
+                    self.backend.rx(bytes(burst))
+                    for b in self.backend.tx_read():
+                        tx_free = max(tx_free, float(done)) + byte_ticks
+                        tx_queue.append((tx_free, b))
+                for b in self.backend.tx_read():
+                    tx_free = max(tx_free, float(done)) + byte_ticks
+                    tx_queue.append((tx_free, b))
+                out = bytearray(self._inject)
                 self._inject.clear()
+                while tx_queue and tx_queue[0][0] <= done:
+                    out.append(tx_queue.popleft()[1])
                 if out and self._master is not None:
-                    self._write_all(self._master, out)
+                    self._write_all(self._master, bytes(out))
 
     def _write_all(self, fd: int, data: bytes) -> None:
         view = memoryview(data)

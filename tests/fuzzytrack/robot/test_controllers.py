@@ -94,7 +94,9 @@ def test_track_mode_follows_the_kind_not_the_name() -> None:
     """Letters send the paper's bytes, rates (fuzzy and fuzzy-fixed alike) rate frames."""
     from fuzzytrack.robot.track import default_mode
 
-    assert default_mode(make_controller("crisp").kind, on_chip=False) == "legacy"
+    # Letters go in CRC'd command frames unless the paper's bare bytes are asked for.
+    assert default_mode(make_controller("crisp").kind, on_chip=False) == "command"
+    assert default_mode(make_controller("crisp").kind, on_chip=False, legacy=True) == "legacy"
     for name in ("fuzzy", "fuzzy-fixed"):
         assert default_mode(make_controller(name).kind, on_chip=False) == "rates"
     assert default_mode(make_controller("crisp").kind, on_chip=True) == "on-chip"

@@ -42,7 +42,9 @@ def test_loop_url_echo_is_not_an_ack() -> None:
         assert link.exchange(P.encode_legacy("F"), timeout_s=0.02) is None
         link.poll(0.1)
         assert link.counters.sent == 1 and link.counters.acked == 0
-        assert link.counters.lost == 1 and link.counters.garbage_bytes == 1
+        # The hello sent on opening came back too (5 bytes): no identify reply, no identity.
+        assert link.counters.lost == 1 and link.counters.garbage_bytes == 1 + P.HELLO_LEN
+        assert link.identity is None
         # A reply written into the loop is parsed and acknowledges the matching message.
         reply = P.StatusReply(
             seq=7, command=None, left_rate_q=1, right_rate_q=2, rx_dropped=0, frame_errors=0, flags=0

@@ -47,7 +47,8 @@ def _controller(name: str) -> object:
 @pytest.mark.parametrize(
     ("controller", "extra", "mode"),
     [
-        ("crisp", [], "legacy"),
+        ("crisp", [], "command"),
+        ("crisp", ["--legacy"], "legacy"),
         ("fuzzy", [], "rates"),
         ("crisp", ["--on-chip"], "on-chip"),
         ("fuzzy", ["--on-chip"], "on-chip"),
@@ -86,7 +87,7 @@ def test_track_whole_video_against_virtual_robot(
     assert run.events[-1].event == "stop"
     # A frame's chip_* fields are its own reply's when it was acknowledged within the frame.
     own = [r for r in run.records if r.link and r.link.acked_this_frame]
-    if mode == "legacy":
+    if mode in ("legacy", "command"):
         # The chip applied exactly the host's command letter.
         assert all(r.link and r.link.chip_command == r.command for r in own)
     if mode == "rates":
@@ -196,7 +197,10 @@ def test_pty_closed_and_reopened_mid_run(host_firmware: HostFirmware, tmp_path: 
     lost_at = run.events[0].frame_index
     assert lost_at is not None and 30 <= lost_at <= 31
     after = run.records[gap[-1] + 1 :]
-    assert sum(bool(r.link and r.link.acked_this_frame) for r in after) >= len(after) - 1
+    # Every message after the reconnection is acknowledged (within its frame or, on a loaded
+    # machine, on a later one).
+    assert after and after[0].link is not None and after[-1].link is not None
+    assert after[-1].link.acked - after[0].link.acked == after[-1].link.sent - after[0].link.sent
     assert summary.reconnects == 1 and summary.unsent > 0 and summary.motors_stopped
     assert summary.lost <= 1  # at most the message in flight when the cable came out
 

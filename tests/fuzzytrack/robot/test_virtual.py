@@ -48,6 +48,8 @@ def test_every_rx_vector_through_the_pty(host_firmware: HostFirmware) -> None:
         port = serial.serial_for_url(robot.path, baudrate=9600, timeout=0.5)
         try:
             for v in _vectors():
+                time.sleep(0.02)  # the robot thread has read what was written (it polls every 2 ms)
+                assert robot.wait_idle(2.0)  # and the previous vector's bytes are all through
                 with robot._lock:  # reset between vectors, as the vectors file requires
                     host_firmware.reset()
                 port.reset_input_buffer()
