@@ -142,7 +142,8 @@ class LinkTotals:
         had expired (counted in ``acked``, no longer in ``lost``).
     chip_rx_dropped, chip_frame_errors : int
         The chip's ``rx_dropped`` and ``frame_errors`` (uint8, wrapping on the wire)
-        unwrapped: summed changes between successive status replies since the link opened.
+        unwrapped: summed changes between successive status replies since the link opened
+        (exact while fewer than 256 are added between two replies).
     """
 
     sent: int = 0

@@ -67,7 +67,7 @@ def _cli_errors() -> tuple[type[Exception], ...]:
 def run_build(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack firmware build``."""
     from fuzzytrack.cli import CliError
-    from fuzzytrack.pic.build import build
+    from fuzzytrack.pic.build import STACK_LIMIT, build
 
     try:
         res = build(args.target, args.tables)
@@ -80,6 +80,9 @@ def run_build(args: argparse.Namespace) -> int:
         "flash_budget_words": t.flash_budget_words,
         "ram_bytes": res.ram_bytes,
         "ram_budget_bytes": t.ram_budget_bytes,
+        "stack_levels": res.stack_levels,
+        "stack_limit": STACK_LIMIT[res.target],
+        "stack_chain": res.stack.describe() if res.stack is not None else None,
         "hex": str(res.hex_path),
         "map": str(res.map_path),
         "cod": str(res.cod_path),
@@ -91,6 +94,10 @@ def run_build(args: argparse.Namespace) -> int:
         print(f"PIC{res.target.upper()}: {res.hex_path}")
         print(f"  flash {res.flash_words} words (budget {t.flash_budget_words})")
         print(f"  RAM   {res.ram_bytes} bytes (budget {t.ram_budget_bytes})")
+        if res.stack is not None:
+            print(
+                f"  stack {res.stack.levels} levels (limit {STACK_LIMIT[res.target]}): {res.stack.describe()}"
+            )
         print(f"  map   {res.map_path}")
     return 0
 

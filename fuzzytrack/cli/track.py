@@ -164,12 +164,12 @@ def run(args: argparse.Namespace) -> int:
 
         expected_hash = tables_hash(args.expect_tables)
     controller = make_controller(args.controller, rules=args.rules)
+    if args.legacy and controller.kind != "letters":
+        raise CliError(f"--legacy sends command letters: --controller {args.controller} decides wheel rates")
     rule_file = args.rules if args.rules is not None else getattr(controller, "rule_file", None)
     detector = _make_detector(args.detector, args.ball_model)
     source = open_source(args.source)
     display = _opencv_display() if args.display else None
-    if args.legacy and controller.kind != "letters":
-        raise CliError(f"--legacy sends command letters: --controller {args.controller} decides wheel rates")
     mode = default_mode(controller.kind, on_chip=args.on_chip, legacy=args.legacy)
     Path(args.log).parent.mkdir(parents=True, exist_ok=True)
 

@@ -4,7 +4,9 @@ Both run the firmware's Makefile through one runner (:func:`run_make`):
 
 * :func:`build` runs ``make -C firmware TARGET=<target> TABLES=<dir> pic`` with
   the toolchain's SDCC and reads the linker map (:func:`parse_map`) for flash
-  words and data RAM bytes: this is where a table becomes a PIC image;
+  words and data RAM bytes, and measures the worst-case hardware stack depth from the
+  call graph of the generated assembly (:func:`stack_depth`; the build fails above
+  :data:`STACK_LIMIT`): this is where a table becomes a PIC image;
 * :func:`build_host_lib` runs ``make -C firmware host-lib``: the firmware's
   portable logic as ``libfwhost.so`` for the virtual robot's host back end.
 """
@@ -23,14 +25,18 @@ from fuzzytrack.pic.toolchain import FIRMWARE_DIR, TARGETS, Target, find_toolcha
 
 __all__ = [
     "HOST_LIB",
+    "STACK_LIMIT",
     "BuildError",
     "BuildResult",
     "MapUsage",
+    "StackDepth",
+    "asm_call_graph",
     "build",
     "build_host_lib",
     "parse_map",
     "parse_map_symbols",
     "run_make",
+    "stack_depth",
 ]
 
 #: Where ``make -C firmware host-lib`` puts the host build of the firmware logic.
@@ -203,6 +209,102 @@ def parse_map_symbols(map_path: str | Path, *, memory: str = "program") -> dict[
 
 
 # ---------------------------------------------------------------------------
+# Hardware stack depth from the call graph
+# ---------------------------------------------------------------------------
+
+#: Most hardware stack levels a build may use: the 16F877A has 8 and no overflow detection
+#: (the ninth return address silently overwrites the first), so one level stays spare for
+#: a change that adds a call; the 18F4550 has 31 (and STVREN resets on overflow).
+STACK_LIMIT: Final[dict[str, int]] = {"16f877a": 7, "18f4550": 30}
+
+_FUNC = re.compile(r"^(_[A-Za-z0-9_]+):\s*$")
+_CALL = re.compile(r"^\s+R?CALL\s+(_{1,2}[A-Za-z0-9_]+)", re.IGNORECASE)
+_LOCAL_LABEL = re.compile(r"^_\d+_DS_$")  # SDCC's labels inside a function
+
+
+def asm_call_graph(obj_dir: str | Path) -> dict[str, set[str]]:
+    """Who calls whom in SDCC's generated assembly (``obj/*.asm`` of a PIC build).
+
+    Keys are the functions defined there (assembly names, ``_main``); values the routines
+    each one CALLs (library helpers such as ``__gptrget1`` appear only as callees).
+    """
+    calls: dict[str, set[str]] = {}
+    for asm in sorted(Path(obj_dir).glob("*.asm")):
+        fn: str | None = None
+        for line in asm.read_text(encoding="utf-8", errors="replace").splitlines():
+            code = line.split(";", 1)[0]
+            m = _FUNC.match(code)
+            if m is not None and _LOCAL_LABEL.match(m.group(1)) is None:
+                fn = m.group(1)
+                calls.setdefault(fn, set())
+                continue
+            if fn is None:
+                continue
+            c = _CALL.match(code)
+            if c is not None:
+                calls[fn].add(c.group(1))
+    return calls
+
+
+def _longest_chain(calls: dict[str, set[str]], f: str, stack: tuple[str, ...] = ()) -> tuple[str, ...]:
+    """The longest call chain from ``f`` (``f`` first); routines without assembly here are leaves."""
+    if f in stack:
+        raise BuildError(f"recursion through {f} ({' -> '.join((*stack, f))}): the stack depth is unbounded")
+    best: tuple[str, ...] = ()
+    for g in sorted(calls.get(f, set())):
+        sub = _longest_chain(calls, g, (*stack, f)) if g in calls else (g,)
+        if len(sub) > len(best):
+            best = sub
+    return (f, *best)
+
+
+@dataclass(frozen=True, slots=True)
+class StackDepth:
+    """Worst-case hardware stack use of one build.
+
+    Parameters
+    ----------
+    levels : int
+        Return addresses on the stack at the deepest point: each CALL below ``main`` takes
+        one (``main`` itself is reached by a GOTO), the interrupt's entry one, and each CALL
+        inside the interrupt one more, since the interrupt may land at main's deepest point.
+    main_chain, isr_chain : tuple of str
+        The deepest call chains from ``_main`` and from the interrupt routine.
+
+    Notes
+    -----
+    Library routines (``__gptrget1``, ``__mulchar``, ...) have no assembly in the build and
+    count as leaves (one level): SDCC's pic14 library helpers call nothing further.
+    """
+
+    levels: int
+    main_chain: tuple[str, ...]
+    isr_chain: tuple[str, ...]
+
+    def describe(self) -> str:
+        """One line: the two chains."""
+        return f"main {' -> '.join(self.main_chain)}, interrupted by {' -> '.join(self.isr_chain)}"
+
+
+def stack_depth(obj_dir: str | Path, *, isr: str = "_pic_isr") -> StackDepth:
+    """Worst-case hardware stack depth of a PIC build from its call graph (:class:`StackDepth`).
+
+    Raises
+    ------
+    BuildError
+        When ``_main`` or the interrupt routine is missing, or a call chain recurses.
+    """
+    calls = asm_call_graph(obj_dir)
+    for root in ("_main", isr):
+        if root not in calls:
+            raise BuildError(f"{obj_dir}: no {root} in the generated assembly: cannot measure the stack")
+    main_chain, isr_chain = _longest_chain(calls, "_main"), _longest_chain(calls, isr)
+    return StackDepth(
+        levels=(len(main_chain) - 1) + len(isr_chain), main_chain=main_chain, isr_chain=isr_chain
+    )
+
+
+# ---------------------------------------------------------------------------
 # Builds
 # ---------------------------------------------------------------------------
 
@@ -225,6 +327,8 @@ class BuildResult:
         Where ``fuzzy_tables.c`` came from.
     ram_by_section : dict of str to int
         RAM per linker section.
+    stack : StackDepth or None
+        Worst-case hardware stack use (:func:`stack_depth`).
     """
 
     target: str
@@ -235,6 +339,12 @@ class BuildResult:
     cod_path: Path
     tables_dir: Path
     ram_by_section: dict[str, int] = field(default_factory=dict)
+    stack: StackDepth | None = None
+
+    @property
+    def stack_levels(self) -> int | None:
+        """Hardware stack levels used at the deepest point (None when not measured)."""
+        return self.stack.levels if self.stack is not None else None
 
     @property
     def budget(self) -> Target:
@@ -280,7 +390,8 @@ def build(
     ToolchainError
         SDCC or gputils is missing.
     BuildError
-        The build failed.
+        The build failed, or (not for the bench) its worst-case stack depth is above
+        :data:`STACK_LIMIT`.
     ValueError
         Unknown target.
     """
@@ -306,6 +417,15 @@ def build(
     if r.returncode != 0 or not hex_path.is_file() or not map_path.is_file():
         raise BuildError(_failure(r, 25))
     usage = parse_map(map_path, t.name)
+    stack = stack_depth(out_dir / "obj")
+    limit = STACK_LIMIT[t.name]
+    # The bench image runs its measurements with interrupts off (hal/pic/bench_pic.c), so only
+    # the flight image is held to the limit.
+    if stack.levels > limit and not bench:
+        raise BuildError(
+            f"{out_dir}: worst-case hardware stack depth {stack.levels} levels > {limit} allowed on the "
+            f"{t.name} ({stack.describe()}): move a call inline or out of that chain"
+        )
     return BuildResult(
         target=t.name,
         flash_words=usage.flash_words,
@@ -315,6 +435,7 @@ def build(
         cod_path=cod_path,
         tables_dir=tables,
         ram_by_section=usage.ram_by_section,
+        stack=stack,
     )
 
 

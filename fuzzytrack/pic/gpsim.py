@@ -15,8 +15,12 @@ naming the install command when it is absent.
 
 from __future__ import annotations
 
+import ctypes
+import os
 import queue
 import re
+import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -31,6 +35,7 @@ __all__ = [
     "GpsimScript",
     "GpsimSession",
     "RegisterWrite",
+    "clean_stale_sessions",
     "parse_breaks",
     "parse_cycles",
     "parse_register_log",
@@ -182,8 +187,66 @@ def run_gpsim(
     return out
 
 
+#: Temporary folders of interactive sessions: ``fuzzytrack_gpsim_*`` with the owner's pid.
+_SESSION_PREFIX = "fuzzytrack_gpsim_"
+_OWNER_FILE = "owner.pid"
+#: prctl(2) option: the signal the kernel sends the child when its parent thread dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """In the child before exec: SIGKILL when the parent dies (Linux), own process group.
+
+    ``PR_SET_PDEATHSIG`` fires when the thread that forked the child exits, so a
+    ``kill -9`` of the parent takes gpsim with it instead of leaving it spinning; if the
+    parent died already between fork and prctl, exit at once.
+    """
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):  # not Linux: the stdin pipe's EOF is all there is
+        pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def clean_stale_sessions(tmp_root: str | Path | None = None) -> list[Path]:
+    """Remove the temporary folders of interactive gpsim sessions whose owner process is gone.
+
+    A ``kill -9`` of ``fuzzytrack virtual-robot --gpsim`` leaves its folder behind; the next
+    session removes it. Returns the folders removed.
+    """
+    root = Path(tmp_root) if tmp_root is not None else Path(tempfile.gettempdir())
+    removed = []
+    for folder in root.glob(f"{_SESSION_PREFIX}*"):
+        owner = folder / _OWNER_FILE
+        try:
+            pid = int(owner.read_text().strip())
+        except (OSError, ValueError):
+            continue  # a batch run's folder (no owner file) or not ours: leave it
+        if not _pid_alive(pid):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
 class GpsimSession:
     """One gpsim process driven through its interactive command line.
+
+    gpsim runs in its own process group and dies with this process (a parent-death
+    signal, :func:`_die_with_parent`), so killing the session's owner, even with
+    ``kill -9``, does not leave gpsim running; the temporary folder records its owner's
+    pid, and a later session removes folders whose owner is gone (:func:`clean_stale_sessions`).
 
     gpsim loads ``hex_path`` as ``script.target``'s processor, runs the start-up
     ``script`` (without ``quit``), and then reads commands from a pipe.
@@ -209,9 +272,12 @@ class GpsimSession:
     def __init__(self, hex_path: str | Path, script: GpsimScript, *, reply_timeout_s: float = 10.0) -> None:
         exe = find_gpsim()
         self.reply_timeout_s = reply_timeout_s
-        self._tmp = tempfile.TemporaryDirectory(prefix="fuzzytrack_gpsim_")
+        clean_stale_sessions()
+        self._tmp = tempfile.TemporaryDirectory(prefix=_SESSION_PREFIX)
+        (Path(self._tmp.name) / _OWNER_FILE).write_text(f"{os.getpid()}\n")
         stc = Path(self._tmp.name) / "bridge.stc"
         stc.write_text(script.text(quit=False), encoding="utf-8")
+        parent = os.getpid()
         self._proc = subprocess.Popen(
             [str(exe), "-i", "-p", script.target.gpsim_processor, "-c", str(stc), str(hex_path)],
             stdin=subprocess.PIPE,
@@ -219,6 +285,8 @@ class GpsimSession:
             stderr=subprocess.STDOUT,
             text=True,
             bufsize=1,
+            process_group=0,
+            preexec_fn=lambda: _die_with_parent(parent),
         )
         self._lines: queue.Queue[str] = queue.Queue()
         self._reader = threading.Thread(target=self._read_stdout, name="gpsim-stdout", daemon=True)

@@ -117,8 +117,11 @@ TARGETS: Final[dict[str, Target]] = {
         # Banks 0..3 general-purpose registers (0x70-0x7F is shared by all banks).
         gpr_ranges=((0x020, 0x07F), (0x0A0, 0x0EF), (0x110, 0x16F), (0x190, 0x1EF)),
         output_register="portb",
-        flash_budget_words=2048,
-        ram_budget_bytes=128,
+        # The whole part: 8,192 program words in four 2,048-word pages (SDCC's pic14 code
+        # selects the page before every call, so code past page 0 costs no extra words)
+        # and 368 bytes of RAM in four banks; firmware/README.md, "Resources".
+        flash_budget_words=8192,
+        ram_budget_bytes=368,
         fuzzy_budget_cycles=1500,
     ),
     "18f4550": Target(

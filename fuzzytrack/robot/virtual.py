@@ -99,6 +99,12 @@ class VirtualRobot:
         self._master, self._slave = master, slave
         self._device = os.ttyname(slave)
         if self.link_path is not None:
+            # A link left by a killed run (dangling) is replaced; anything but a symlink is not ours.
+            if self.link_path.exists() and not self.link_path.is_symlink():
+                os.close(master)
+                os.close(slave)
+                self._master = self._slave = None
+                raise FileExistsError(f"--link {self.link_path} exists and is not a symlink: not replacing")
             tmp = self.link_path.with_name(self.link_path.name + ".tmp")
             tmp.unlink(missing_ok=True)
             tmp.symlink_to(self._device)

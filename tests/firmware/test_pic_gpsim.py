@@ -160,11 +160,22 @@ def _events() -> list[tuple[float, bytes]]:
         (800.0, encode_measurement_q(0x12, found=True, fuzzy=True, x_offset_q=37, box_size_q=83)),
         # no ball: search (P) whatever the controller
         (850.0, encode_measurement_q(0x13, found=False, fuzzy=True, x_offset_q=0, box_size_q=0)),
+        # measurement frame (crisp, box 0x50 = 'P') with a bad CRC: +1 error; its sync and the 6
+        # re-scanned bytes dropped (+7), its payload 'P' never executed
+        (890.0, _bad_crc(encode_measurement_q(0x15, found=True, fuzzy=False, x_offset_q=0, box_size_q=0x50))),
         (900.0, bytes([0x00, 0xFF])),  # two unknown bytes: rx_dropped += 2
         (905.0, bytes([0xA5, 0x02, 0x01, 0x10, 0x10, 0x00])),  # rate frame, bad CRC: +1 error, +6 dropped
         (915.0, encode_rates_q(0x14, 50, -30)),  # valid rate frame, the last input before the silence
-        (1600.0, b"S"),  # after > 500 ms of silence: reply flags the watchdog
+        # junk after the last valid input must not re-arm the watchdog (+3 dropped each)
+        (1000.0, bytes([0x00, 0x13, 0x37])),
+        (1300.0, bytes([0xFF, 0x00, 0x13])),
+        (1600.0, b"S"),  # after > 500 ms without a valid input: reply flags the watchdog
     ]
+
+
+def _bad_crc(frame: bytes) -> bytes:
+    """The frame with its CRC byte inverted."""
+    return frame[:-1] + bytes([frame[-1] ^ 0xFF])
 
 
 END_MS = 1700.0
@@ -258,9 +269,11 @@ def test_status_replies(session: Session) -> None:
         StatusReply(0x12, None, fz[0], fz[1], 0, 0, REPLY_FLAG_FUZZY | REPLY_FLAG_BALL_FOUND),
         # No ball: search (P) whatever the controller.
         StatusReply(0x13, "P", *legacy["P"], 0, 0, 0),
-        # 2 unknown bytes + 6 bytes of the bad-CRC frame dropped, 1 frame error.
-        StatusReply(0x14, None, 50, -30, 8, 1, 0),
-        StatusReply(ord("S"), "S", *legacy["S"], 8, 1, REPLY_FLAG_LEGACY | REPLY_FLAG_WATCHDOG),
+        # 7 bytes of the bad-CRC measurement frame, 2 unknown bytes, 6 of the bad-CRC rate
+        # frame dropped; 2 frame errors.
+        StatusReply(0x14, None, 50, -30, 15, 2, 0),
+        # + 6 junk bytes after it.
+        StatusReply(ord("S"), "S", *legacy["S"], 21, 2, REPLY_FLAG_LEGACY | REPLY_FLAG_WATCHDOG),
     ]
     assert replies == expected
 
@@ -589,3 +602,100 @@ def test_bench_counts_cycles(target: str, pic_toolchain: Path) -> None:
     assert r.crisp_frame.min > r.crisp_control.max
     assert 0 < r.tick.max < 5_000_000 // _config()["APP_TICK_HZ"]
     assert r.crc8_byte_cycles > 0
+
+
+# ---------------------------------------------------------------------------
+# Issue 16: stack depth from the build, brown-out reset, PORTB shadow, ring indices
+# ---------------------------------------------------------------------------
+
+
+def _hex_words(hex_path: Path) -> dict[int, int]:
+    """Byte address -> byte of an Intel hex file (extended linear addresses included)."""
+    out: dict[int, int] = {}
+    base = 0
+    for line in hex_path.read_text().splitlines():
+        if not line.startswith(":"):
+            continue
+        raw = bytes.fromhex(line[1:])
+        n, addr, kind, data = raw[0], (raw[1] << 8) | raw[2], raw[3], raw[4 : 4 + raw[0]]
+        if kind == 4:
+            base = ((data[0] << 8) | data[1]) << 16
+        elif kind == 0:
+            for i in range(n):
+                out[base + addr + i] = data[i]
+    return out
+
+
+@pytest.mark.toolchain
+def test_brown_out_reset_is_on(pic_toolchain: Path) -> None:
+    """The motors share the supply: BOR holds the chip in reset through a sag (pic_config.h)."""
+    b = _hex_words(build("16f877a").hex_path)
+    config = b[0x2007 * 2] | (b[0x2007 * 2 + 1] << 8)  # word 0x2007 = bytes 0x400E/0x400F
+    assert config & (1 << 6), f"16F877A config word 0x{config:04X}: BOREN (bit 6) is off"
+    c2l = _hex_words(build("18f4550").hex_path)[0x300002]
+    assert (c2l >> 1) & 0x3 == 0x3, f"18F4550 CONFIG2L 0x{c2l:02X}: BOR not enabled in hardware"
+    assert (c2l >> 3) & 0x3 == 0x1, f"18F4550 CONFIG2L 0x{c2l:02X}: BORV is not 1 (4.33 V)"
+
+
+@pytest.mark.toolchain
+def test_build_reports_and_limits_the_stack_depth(
+    pic_toolchain: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``stack_levels`` comes from the build's call graph; a build above the limit fails."""
+    import fuzzytrack.pic.build as pic_build
+    from fuzzytrack.cli import main
+
+    res = build("16f877a")
+    assert res.stack is not None and res.stack_levels == 7
+    assert res.stack.main_chain[:3] == ("_main", "_app_rx_byte", "_ctl_measurement")
+    assert res.stack.isr_chain[0] == "_pic_isr"
+    # The test's own walk of the assembly agrees.
+    calls, _ = _asm_graph(res.hex_path.parent / "obj")
+    assert (len(_chain(calls, "_main")) - 1) + len(_chain(calls, "_pic_isr")) == res.stack_levels
+    monkeypatch.setitem(pic_build.STACK_LIMIT, "16f877a", 6)
+    with pytest.raises(pic_build.BuildError, match=r"stack depth 7 levels > 6 allowed .*_fis_mul4"):
+        build("16f877a")
+    monkeypatch.undo()
+    assert main(["firmware", "build", "--target", "16f877a", "--json"]) == 0
+
+
+@pytest.mark.toolchain
+def test_portb_is_never_read_modify_written(pic_toolchain: Path) -> None:
+    """On the 16F877A the STEP/DIR bits are set in a RAM shadow copied whole to PORTB:
+    no BSF/BCF (read-modify-write of the pins) on PORTB anywhere."""
+    obj = build("16f877a").hex_path.parent / "obj"
+    rmw = re.compile(r"^\s*(BSF|BCF)\s+_PORTB(bits)?\b", re.IGNORECASE)
+    hits = [
+        f"{asm.name}: {line.strip()}"
+        for asm in obj.glob("*.asm")
+        for line in asm.read_text(errors="replace").splitlines()
+        if rmw.match(line.split(";", 1)[0])
+    ]
+    assert hits == []
+    writes = sum(
+        1
+        for asm in obj.glob("*.asm")
+        for line in asm.read_text(errors="replace").splitlines()
+        if re.match(r"^\s*MOVWF\s+_PORTB(bits)?\b", line, re.IGNORECASE)
+    )
+    assert writes > 0
+
+
+@pytest.mark.toolchain
+def test_ring_indices_are_stored_once(pic_toolchain: Path) -> None:
+    """Each UART ring index is computed in W and stored once: never incremented or masked in
+    place (the other context could read an index past the ring in between)."""
+    asm = (build("16f877a").hex_path.parent / "obj" / "hal_pic.asm").read_text(errors="replace")
+    in_place = re.compile(
+        r"^\s*(INCF|ANDWF|DECF|IORWF)\s+_(tx_head|tx_tail|pic_rx_head|pic_rx_tail)\s*,\s*(F|1)\b",
+        re.IGNORECASE,
+    )
+    assert [ln.strip() for ln in asm.splitlines() if in_place.match(ln.split(";", 1)[0])] == []
+
+
+def test_isr_shared_state_is_volatile() -> None:
+    """Variables the interrupt writes and the main loop reads (or the reverse) are volatile."""
+    src = FIRMWARE_DIR / "src"
+    text = "".join((src / name).read_text() for name in ("watchdog.h", "app.h", "stepper.h"))
+    for name in ("wd_count", "wd_events", "app_frame_age", "app_rx_idle", "step_tgt_l", "step_tgt_r"):
+        assert re.search(rf"extern\s+volatile\s+u?int8_t\s+{name}\s*;", text), name

@@ -159,3 +159,72 @@ def test_gpsim_runs_the_real_hex_over_the_pty(pic_hex: Path) -> None:
             assert link.counters.acked == len(vectors) and link.counters.corrupt == 0
     finally:
         fw.close()
+
+
+def _children(pid: int) -> list[int]:
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            out += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return out
+
+
+@pytest.mark.toolchain
+def test_gpsim_dies_with_a_killed_virtual_robot_and_leftovers_are_cleaned(
+    pic_hex: Path, tmp_path: Path
+) -> None:
+    """``kill -9`` of ``virtual-robot --gpsim``: gpsim goes too; the next start removes the stale
+    temporary folder and replaces the dangling --link symlink (issue 16 item 17)."""
+    import tempfile
+
+    repo = Path(__file__).resolve().parents[3]
+    link_path = tmp_path / "robot"
+
+    def start() -> subprocess.Popen[str]:
+        command = [sys.executable, "-m", "fuzzytrack", "virtual-robot", "--gpsim", "--hex", str(pic_hex)]
+        return subprocess.Popen(
+            [*command, "--link", str(link_path)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=repo,
+        )
+
+    proc = start()
+    try:
+        assert _read_path(proc, 120) == str(link_path)
+        gpsim = [c for c in _children(proc.pid) if "gpsim" in Path(f"/proc/{c}/cmdline").read_text()]
+        assert len(gpsim) == 1, _children(proc.pid)
+        folders = [
+            f
+            for f in Path(tempfile.gettempdir()).glob("fuzzytrack_gpsim_*")
+            if (f / "owner.pid").is_file() and (f / "owner.pid").read_text().strip() == str(proc.pid)
+        ]
+        assert len(folders) == 1
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=10)  # reaps it and closes the pipes
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and Path(f"/proc/{gpsim[0]}").exists():
+        status = Path(f"/proc/{gpsim[0]}/status").read_text() if Path(f"/proc/{gpsim[0]}").exists() else ""
+        if "zombie" in status:
+            break
+        time.sleep(0.05)
+    alive = Path(f"/proc/{gpsim[0]}/status")
+    assert not alive.exists() or "zombie" in alive.read_text(), "gpsim outlived its killed parent"
+    assert link_path.is_symlink() and folders[0].is_dir()  # what a kill -9 leaves behind
+    again = start()
+    try:
+        assert _read_path(again, 120) == str(link_path)
+        assert not folders[0].exists()  # the stale folder is gone
+        assert Path(os.path.realpath(link_path)).exists()  # the link leads to the new pty
+        with SerialLink(str(link_path), stderr=None, ack_timeout_s=2.0) as link:
+            assert link.identity is not None and link.identity.firmware == "fuzzytrack-pic16f877a"
+    finally:
+        again.send_signal(signal.SIGTERM)
+        again.communicate(timeout=60)
