@@ -14,6 +14,11 @@ truncated last line, which :func:`read_runlog` accepts with a
 :class:`TruncatedRunLogWarning`.  Any other defect (bad JSON before the last line,
 unknown record type, missing or mistyped field, wrong schema version) raises
 :class:`RunLogError` naming the file and the line.
+
+One module (about 620 lines) on purpose: the records, the writer, the reader and the
+CSV export are one schema, and the reader's checks and the CSV columns are derived
+from the record dataclasses here, so splitting them would put the fields and the
+rules that read them in different files.
 """
 
 from __future__ import annotations
