@@ -7,7 +7,7 @@ dependencies (``--no-deps``); those come from this interpreter's site-packages t
 ``.pth`` line (the effect of ``--system-site-packages``, without a network), and that
 folder's own ``.pth`` files (the checkout's editable install) are not processed, so
 ``fuzzytrack`` is imported from the wheel only.  About a minute on a shared 2-core machine,
-plus the demo (measured: 2.8-3.4 min for the whole file on the loaded shared machine).
+plus the demo (measured: 2.8-4 min for the whole file on the loaded shared machine).
 """
 
 from __future__ import annotations

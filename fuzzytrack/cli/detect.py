@@ -134,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
         writer.release()
     if not args.json:
         print(f"{frames} frame(s), ball found in {found}", file=sys.stderr)
+    if args.annotate:
+        # On stderr: stdout holds one record per frame (JSON Lines with --json).
+        print(f"wrote {out_dir if out_dir is not None else out_file}", file=sys.stderr)
     return 0
 
 

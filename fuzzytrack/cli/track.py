@@ -220,9 +220,10 @@ def run(args: argparse.Namespace) -> int:
             robot.stop()
         source.close()
     if args.json:
-        print(json.dumps(summary.to_dict()))
+        print(json.dumps({**summary.to_dict(), "wrote": [str(args.log)]}))
     else:
         print(summary.format())
+        print(f"wrote {args.log}")
     if summary.failed:
         raise CliError(f"stopped early: {summary.stop_reason}")
     problem = summary.problem()

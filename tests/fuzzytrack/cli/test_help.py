@@ -146,3 +146,16 @@ def test_codegen_json_and_wrote_lines(tmp_path: Path, capsys: pytest.CaptureFixt
     (tmp_path / "f").write_text("x")
     assert main(["codegen", "--out", str(tmp_path / "f")]) == 1
     assert "is a file" in capsys.readouterr().err
+
+
+def test_detect_annotate_says_what_it_wrote(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import cv2
+    import numpy as np
+
+    image = tmp_path / "blank.png"
+    cv2.imwrite(str(image), np.full((120, 160, 3), 90, np.uint8))
+    out = tmp_path / "drawn.png"
+    assert main(["detect", str(image), "--annotate", str(out), "--quiet", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["found"] is False  # stdout stays one JSON record per frame
+    assert f"wrote {out}" in captured.err.splitlines() and out.is_file()
