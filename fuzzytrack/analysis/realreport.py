@@ -172,12 +172,14 @@ def real_markdown(
             "",
             "Not paired: "
             + (
-                "; ".join(cmp.notes)
-                if cmp.notes
+                "runs shorter than two segments"
+                if cmp.shared_script
                 else "the runs do not share a script (different sources); compare the CIs above"
             ),
             "",
         ]
+    if cmp.notes:
+        md += ["## Notes", "", *(f"- {n}" for n in cmp.notes), ""]
     md += ["## Gaps in the logs", ""]
     for i, r in enumerate(cmp.runs):
         gaps = [g.describe() for g in r.gaps] or ["none"]

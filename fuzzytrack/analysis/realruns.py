@@ -63,9 +63,11 @@ __all__ = [
     "RealComparison",
     "RealRun",
     "RunFacts",
+    "Series",
     "analyse_log",
     "compare_real_logs",
     "log_gaps",
+    "log_series",
     "metric_series",
     "read_real_log",
 ]
@@ -244,7 +246,8 @@ def _time_base(log: RunLog) -> tuple[npt.NDArray[np.float64], str]:
     return t - (t[0] if t.size else 0.0), "host clock t_s"
 
 
-def _series(log: RunLog) -> tuple[Series, str, str]:
+def log_series(log: RunLog) -> tuple[Series, str, str]:
+    """The per-frame signals of a log, the name of its time base and of its rate source."""
     recs = log.records
     t, base = _time_base(log)
     found = np.array([r.found for r in recs], dtype=bool)
@@ -511,7 +514,7 @@ def analyse_log(log: RunLog, *, settings: LogSettings | None = None) -> RealRun:
         raise ValueError(f"{where}: run log has {len(log.records)} frame(s); need at least 2 to compare")
     if log.header.scenario is not None and all(r.truth is not None for r in log.records):
         raise ValueError(f"{where}: a simulated run (it has ground truth); real-log metrics need a real run")
-    s, base, rate_source = _series(log)
+    s, base, rate_source = log_series(log)
     block = block_length(s.t_s, seconds=cfg.block_s)
     parts, acq, censored = metric_series(s, cfg)
     metrics = {k: _estimate(*v, block=block, settings=cfg) for k, v in parts.items()}
@@ -574,6 +577,18 @@ def compare_real_logs(
     shared = _shares_script(runs) if shared_script is None else shared_script
     paired: list[PairedSegments] = []
     notes: list[str] = []
+    first = runs[0].series
+    if len(runs) >= 2 and all(
+        r.series.found.shape == first.found.shape
+        and np.array_equal(r.series.found, first.found)
+        and np.allclose(np.nan_to_num(r.series.x_offset_px), np.nan_to_num(first.x_offset_px))
+        for r in runs[1:]
+    ):
+        notes.append(
+            "every run saw the same detections frame for frame: the source is a recording, which the "
+            "robot's motion cannot change, so the image metrics (centring, box size, losses) are equal by "
+            "construction; only the rate and link figures tell the controllers apart"
+        )
     if shared and len(runs) >= 2:
         # Whole segments covered by every run: a partial last window would compare unlike spans.
         n_seg = int(min(r.facts.duration_s for r in runs) / cfg.segment_s + 1e-9)

@@ -33,6 +33,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
         "--replay", action="store_true", help="replay real logs open loop through the controllers instead"
     )
     p.add_argument(
+        "--controller",
+        action="append",
+        metavar="NAME",
+        help="controller to replay through (repeat; any in the registry; default crisp and fuzzy)",
+    )
+    p.add_argument(
+        "--dead-zone",
+        type=float,
+        default=None,
+        metavar="RATE",
+        help="turn rate read as straight in the replay's direction agreement (default 0.05)",
+    )
+    p.add_argument(
         "--segment-s",
         type=float,
         default=5.0,
@@ -116,6 +129,62 @@ def _run_real(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_replay(args: argparse.Namespace) -> int:
+    from fuzzytrack.analysis.realruns import read_real_log
+    from fuzzytrack.analysis.replay import replay_log
+    from fuzzytrack.analysis.replayreport import format_replay_table, write_replay_report
+    from fuzzytrack.robot.controllers import make_controller
+
+    names = list(dict.fromkeys(args.controller or ["crisp", "fuzzy"]))
+    if len(names) < 2:
+        raise ValueError(f"--replay compares two or more controllers, got {', '.join(names)}")
+    # make_controller ignores rules for crisp; an empty --rules means the packaged rule base.
+    controllers = [make_controller(n, rules=args.rules or None) for n in names]
+    replays = [replay_log(read_real_log(p), controllers, dead_zone=args.dead_zone) for p in args.logs]
+    files = write_replay_report(replays, args.out)
+    if args.json:
+        import json
+
+        def iv(x: Any) -> dict[str, float | None]:
+            return {"estimate": _num(x.estimate), "ci_low": _num(x.ci_low), "ci_high": _num(x.ci_high)}
+
+        print(
+            json.dumps(
+                {
+                    "replays": [
+                        {
+                            "log": r.log,
+                            "dead_zone": r.dead_zone,
+                            "pairs": [
+                                {
+                                    "a": p.a,
+                                    "b": p.b,
+                                    "mean_rate_diff": iv(p.mean_rate_diff),
+                                    "turn_agreement": iv(p.turn_agreement),
+                                    "rate_diff_quantiles": {
+                                        k: float(v) for k, v in p.rate_diff_quantiles.items()
+                                    },
+                                }
+                                for p in r.pairs
+                            ],
+                            "rate_tv_per_s": {c.name: iv(c.rate_tv_per_s) for c in r.controllers},
+                        }
+                        for r in replays
+                    ],
+                    "report": str(files.markdown),
+                    "wrote": [str(p) for p in (files.markdown, files.html, files.csv, *files.plots)],
+                    "controllers": names,
+                }
+            )
+        )
+        return 0
+    print(format_replay_table(replays))
+    for path in (files.html, files.csv, *files.plots):
+        print(f"wrote {path}")
+    print(files.markdown)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack compare``."""
     from pathlib import Path
@@ -129,13 +198,13 @@ def run(args: argparse.Namespace) -> int:
     if args.segment_s <= 0:
         raise ValueError(f"--segment-s must be positive, got {args.segment_s:g}")
     simulated = [_is_simulated(p) for p in args.logs]
-    if not args.replay and not any(simulated):
+    if args.replay:
+        return _run_replay(args)
+    if not any(simulated):
         return _run_real(args)
-    if not args.replay and not all(simulated):
+    if not all(simulated):
         mixed = ", ".join(p for p, s in zip(args.logs, simulated, strict=True) if not s)
-        raise ValueError(
-            f"{mixed}: real run log(s) mixed with simulated ones; compare them separately (or use --replay)"
-        )
+        raise ValueError(f"{mixed}: real run log(s) mixed with simulated ones; compare them separately")
 
     from fuzzytrack.analysis.compare import compare_logs
     from fuzzytrack.analysis.report import format_table, write_report

@@ -226,16 +226,18 @@ def test_compare_cli_simulated_and_real(sim_runs, tmp_path: Path, capsys: pytest
     _, folder = sim_runs
     real = _real_log(tmp_path / "real.jsonl")
     crisp_logs = sorted(folder.glob("*--crisp.jsonl"))
+    # Real and simulated logs are different kinds of evidence: not mixed in one table.
+    assert main(["compare", *map(str, crisp_logs), str(real), "--out", str(tmp_path / "mixed")]) == 1
+    assert "mixed with simulated ones" in capsys.readouterr().err
+    # --replay replays every log, simulated or real, open loop, as rate vectors.
     code = main(["compare", *map(str, crisp_logs), str(real), "--replay", "--out", str(tmp_path / "out")])
     out = capsys.readouterr()
-    if code == 1 and "needs the fuzzy controller" in out.err:
-        pytest.skip("replaying a real log needs fuzzy.FuzzyController (issue 4): " + out.err.strip())
     assert code == 0, out.err
     lines = out.out.strip().splitlines()
     assert lines[-1] == str(tmp_path / "out" / "report.md")
-    assert any("open-loop agreement" in line for line in lines)
+    assert any("turn direction agreement" in line for line in lines)
     md = (tmp_path / "out" / "report.md").read_text()
-    assert "Open-loop replay" in md and "Agreement matrix" in md
+    assert "What a replay cannot show" in md and "nearest" not in md and "Agreement matrix" not in md
     assert (tmp_path / "out" / "replay.png").read_bytes()[:8] == PNG
 
 

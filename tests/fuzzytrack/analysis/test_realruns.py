@@ -261,3 +261,13 @@ def test_shared_video_pair_report_gives_every_figure_a_ci(
     assert (out / "report.html").read_text().count("data:image/png;base64,") == 2
     # A recording does not answer the robot: both runs saw the same frames.
     assert np.array_equal(cmp.runs[0].series.found, cmp.runs[1].series.found)
+    # The open-loop replay of the same pair: every figure with its CI as well.
+    rep = tmp_path / "replay"
+    assert main(["compare", *map(str, shared_video_logs), "--replay", "--out", str(rep), "--json"]) == 0
+    replays = json.loads(capsys.readouterr().out)["replays"]
+    assert len(replays) == 2
+    for r in replays:
+        figures = [p[k] for p in r["pairs"] for k in ("mean_rate_diff", "turn_agreement")]
+        figures += list(r["rate_tv_per_s"].values())
+        for f in figures:
+            assert None not in f.values() and f["ci_low"] <= f["estimate"] <= f["ci_high"]
