@@ -341,46 +341,36 @@ def _plot_distributions(
     metrics = ["fraction_in_zone", "rms_bearing_deg", "rms_distance_m", "rate_tv_per_s"]
     fig = Figure(figsize=(14, 0.32 * len(families) * len(controllers) + 1.8))
     step = 0.8 / max(1, len(controllers))
+    fam_index = {f: i for i, f in enumerate(families)}
+    rng = np.random.default_rng(0)  # jitter only
     for mi, metric in enumerate(metrics):
         ax = fig.add_subplot(1, len(metrics), mi + 1)
         for ci, ctl in enumerate(controllers):
-            data, pos = [], []
-            for fi, fam in enumerate(families):
-                v = np.array(
-                    [r[metric] for r in rows if r["family"] == fam and r["controller"] == ctl], float
-                )
-                v = v[np.isfinite(v)]
-                if v.size:
-                    data.append(v)
-                    pos.append(fi + ci * step)
-            if data:
-                bp = ax.boxplot(
-                    data,
-                    positions=pos,
-                    orientation="horizontal",
-                    widths=step * 0.8,
-                    patch_artist=True,
-                    showfliers=False,
-                )
-                for box in bp["boxes"]:
-                    box.set_facecolor(_colour(ci))
-                    box.set_alpha(0.5)
-        ax.set_yticks(
-            [i + 0.4 - step / 2 for i in range(len(families))], families if mi == 0 else [""] * len(families)
-        )
+            sel = [r for r in rows if r["controller"] == ctl and r["family"] in fam_index]
+            v = np.array([r[metric] for r in sel], dtype=float)
+            y = np.array([fam_index[r["family"]] + ci * step for r in sel], dtype=float)
+            ok = np.isfinite(v)
+            jitter = rng.uniform(-0.3, 0.3, ok.sum()) * step
+            ax.scatter(v[ok], y[ok] + jitter, s=6, color=_colour(ci), alpha=0.5, label=ctl, linewidths=0)
+            med = [
+                (np.median(v[ok & (y == fi + ci * step)]), fi + ci * step)
+                for fi in range(len(families))
+                if np.any(ok & (y == fi + ci * step))
+            ]
+            if med:
+                mx, my = zip(*med, strict=True)
+                ax.scatter(mx, my, s=40, marker="|", color="k", linewidths=1.5)
+        ticks = [i + 0.4 - step / 2 for i in range(len(families))]
+        ax.set_yticks(ticks, families if mi == 0 else [""] * len(families))
         ax.invert_yaxis()
         unit = _UNITS.get(metric, "")
         ax.set_xlabel(f"{metric}" + (f" ({unit})" if unit else ""))
         ax.grid(axis="x", alpha=0.3)
-    from matplotlib.patches import Patch
-
-    fig.legend(
-        handles=[Patch(color=_colour(i), alpha=0.5, label=c) for i, c in enumerate(controllers)],
-        loc="upper center",
-        ncol=len(controllers),
-    )
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=90)
+        if mi == 0:
+            ax.legend(loc="best", fontsize=8, markerscale=3)
+    fig.suptitle("per-run values (dots) and medians (bars)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
     return path
 
 
@@ -411,7 +401,7 @@ def _plot_paired(pairs: Sequence[PairedRow], families: Sequence[str], path: Path
         better = "lower" if LOWER_IS_BETTER[metric] else "higher"
         ax.set_xlabel(f"{metric}: median paired difference ({better} is better for a)")
         ax.grid(axis="x", alpha=0.3)
-        if mi == 0:
+        if mi == 0 and combos:
             ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=90)

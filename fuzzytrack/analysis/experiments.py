@@ -70,7 +70,7 @@ KEY_COLUMNS: tuple[str, ...] = ("family", "split", "seed", "controller", "plant"
 #: Every column of ``runs.csv``.
 RUN_COLUMNS: tuple[str, ...] = (*KEY_COLUMNS, *TASK_METRICS)
 #: Seeds per chunk by default: large enough for numpy to pay off, small enough to resume.
-DEFAULT_BATCH = 250
+DEFAULT_BATCH = 500
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,8 +1,24 @@
-"""``fuzzytrack demo``: every built-in scenario for crisp and fuzzy, the report, the metrics table."""
+"""``fuzzytrack demo``: crisp against fuzzy over every scenario family and many seeds, and example runs.
+
+Two parts:
+
+1. the experiment (:mod:`fuzzytrack.analysis.experiments`, batched simulator): every
+   family of the packaged spec (``fuzzytrack/sim/data/experiment.toml``, the seven named
+   scenarios included) on the ``--split`` split, ``--seeds`` seeds each, every controller
+   on the same seeds; ``DIR/experiment/`` gets ``runs.csv``, ``summary.csv``,
+   ``paired.csv`` and its report, and the demo states each comparison as a measured
+   difference with its bootstrap CI and Holm-adjusted p-value;
+2. example runs: one seed of each named scenario per controller through the
+   python-control reference, with run logs, plots and the describing-function analysis
+   (``DIR/report.md`` opens with the measured differences of part 1).  One seed decides
+   nothing, so the examples carry no verdicts.
+"""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
+from typing import Any
 
 from fuzzytrack.cli._options import RULES_HELP, add_engine_option
 
@@ -16,12 +32,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     """Add the ``demo`` subcommand."""
     p = sub.add_parser(
         "demo",
-        help="simulate every scenario for crisp and fuzzy and write the comparison report (no hardware)",
+        help="crisp against fuzzy over every scenario family and many seeds, with CIs (no hardware)",
         description=(
-            "The main job on built-in defaults: run every scenario of fuzzytrack/sim/data/scenarios.json "
-            "(plus --scenarios files) in closed-loop simulation for each controller, write run logs, "
-            "metrics.csv, report.md, report.html and plots to --out, print the metrics table, and "
-            "print the report's path last."
+            "The main job on built-in defaults. (1) Every family of the default experiment spec and the "
+            "seven named scenarios over --seeds seeds of the --split split for each controller (batched "
+            "simulator), with bootstrap CIs, paired Wilcoxon tests and Holm-adjusted p-values, into "
+            "DIR/experiment/. (2) One example run per scenario of fuzzytrack/sim/data/scenarios.json "
+            "(plus --scenarios files) per controller: run logs, metrics.csv, plots, and DIR/report.md, "
+            "which opens with the measured differences of (1). Prints the example table, the measured "
+            "differences and the report's path last."
         ),
     )
     p.add_argument(
@@ -50,6 +69,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
         help=f"{RULES_HELP}, for fuzzy and fuzzy-fixed (default: the packaged rule base)",
     )
     add_engine_option(p)
+    p.add_argument(
+        "--seeds", type=int, default=20, metavar="N", help="experiment seeds per family (default 20)"
+    )
+    p.add_argument(
+        "--split",
+        choices=("train", "validation", "test"),
+        default="test",
+        help="experiment split (default test)",
+    )
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="experiment worker processes (default: all cores)"
+    )
     p.add_argument("--no-vision", action="store_true", help="skip the vision-in-the-loop scenarios")
     p.add_argument("--no-analysis", action="store_true", help="skip the describing-function analysis")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -106,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
     # After the cheap checks of the arguments, before any simulation.
     out = prepare_run_dir(args.out, clean=args.clean, command="demo")
     config = SimConfig()
+    exp_md, exp_lines, exp_json = _experiment(args, wanted=[c.name for c in controllers], out=out)
     runs = simulate_all(
         chosen,
         controllers,
@@ -115,6 +147,8 @@ def run(args: argparse.Namespace) -> int:
         log_dir=out / "runs",
     )
     cmp = summarise_runs(runs)
+    # One seed decides nothing: the examples carry no verdicts (the experiment compares).
+    cmp = type(cmp)(runs=cmp.runs, claims=[], replays=cmp.replays, traces=cmp.traces, notes=cmp.notes)
     cmp.notes.extend(notes)
     if not args.no_analysis:
         from fuzzytrack.analysis.describing import analyse_yaw_loop
@@ -127,7 +161,10 @@ def run(args: argparse.Namespace) -> int:
             notes=cmp.notes,
             analysis=analyse_yaw_loop(controllers, config=config, runs=runs),
         )
-    files = write_report(cmp, out, preamble=setup_markdown(config, chosen, [c.name for c in controllers]))
+    preamble = exp_md + "\n\n## Example runs (one seed each, for illustration)\n\n"
+    files = write_report(
+        cmp, out, preamble=preamble + setup_markdown(config, chosen, [c.name for c in controllers])
+    )
     for note in notes:
         print(f"fuzzytrack demo: note: {note}", file=sys.stderr)
     if args.json:
@@ -137,18 +174,113 @@ def run(args: argparse.Namespace) -> int:
 
         summary = summary_json(cmp, files)
         summary["wrote"] += [str(out / "runs" / f"{r.scenario}--{r.controller}.jsonl") for r in runs]
+        summary["experiment"] = exp_json
+        summary["wrote"] += exp_json.get("wrote", [])
         print(json.dumps(summary))
         return 0
     print(format_table(cmp))
-    held = sum(c.holds for c in cmp.claims)
-    if cmp.claims:
-        print(
-            f"\nclaim (fuzzy fewer switches, lower RMS x, not slower, no collision): "
-            f"holds on {held} of {len(cmp.claims)}"
-        )
+    print()
+    for line in exp_lines:
+        print(line)
     print(f"({len(runs)} runs in {time.perf_counter() - t0:.1f} s; run logs in {out / 'runs'})")
     for path in files.all[1:]:
         print(f"wrote {path}")
     print(f"wrote {len(runs)} run logs in {out / 'runs'}")
     print(files.markdown)
     return 0
+
+
+#: Headline comparisons the demo prints.
+PRINTED_METRICS: tuple[str, ...] = ("success", "fraction_in_zone", "rms_bearing_deg", "rate_tv_per_s")
+
+
+def _experiment(
+    args: argparse.Namespace, *, wanted: list[str], out: Any
+) -> tuple[str, list[str], dict[str, Any]]:
+    """Run the experiment part; returns its Markdown section, the printed lines and the JSON part."""
+    import math
+
+    from fuzzytrack.analysis.experiment_report import build_report
+    from fuzzytrack.analysis.experiments import RUN_COLUMNS, ControllerFactory, evaluate, write_csv_atomic
+    from fuzzytrack.sim.families import load_spec
+
+    spec = load_spec()
+    families = None
+    if args.scenario:
+        known = {f.name for f in spec.families}
+        families = [f"named/{n}" for n in args.scenario if f"named/{n}" in known]
+        if not families:
+            note = "experiment skipped: the chosen scenarios are not families of the experiment spec"
+            return f"_{note}._", [note], {"skipped": note}
+    controllers = {n: ControllerFactory(n, args.rules if n != "crisp" else None) for n in wanted}
+    folder = out / "experiment"
+    res = evaluate(
+        spec,
+        split=args.split,
+        seeds=args.seeds,
+        controllers=controllers,
+        families=families,
+        workers=args.workers,
+        out_dir=folder,
+        progress=not args.quiet,
+    )
+    write_csv_atomic(folder / "runs.csv", RUN_COLUMNS, res.rows)
+    meta = {
+        "spec": "the packaged default (fuzzytrack/sim/data/experiment.toml)",
+        "split": args.split,
+        "seeds per family": args.seeds,
+        "controllers": ", ".join(wanted),
+        "rules": args.rules or "packaged default",
+        "plant": spec.plant,
+        "dropout": f"{spec.dropout_name} ({getattr(spec.dropout, 'fitted_from', '') or spec.dropout})",
+        "camera": "geometric model for every family (rendered vision: `fuzzytrack experiment run --vision`)",
+        "runs": f"{len(res.rows)} ({res.simulated_s:.0f} simulated s in {res.wall_s:.1f} s wall)",
+    }
+    rep = build_report(
+        res.rows, folder, meta=meta, title="fuzzytrack demo: the experiment", controllers=wanted
+    )
+    base = wanted[0]
+    lines: list[str] = []
+    md = [
+        f"## Measured differences: {len(res.rows)} runs, "
+        f"{args.seeds} seeds of the {args.split} split per family",
+        "",
+        "Median paired difference (same seeds) with its bootstrap 95 % CI and the Holm-adjusted "
+        "Wilcoxon p-value; task metrics of `fuzzytrack/analysis/metrics.py`. Full tables, plots and "
+        "every metric: [experiment/report.md](experiment/report.md).",
+        "",
+    ]
+    for other in wanted[1:]:
+        head = (
+            f"{other} - {base}, median paired difference [95 % CI], Holm-adjusted p "
+            f"({args.split} split, {args.seeds} seeds):"
+        )
+        lines.append(head)
+        md += [
+            f"### {other} - {base}",
+            "",
+            "| family | metric | median diff [95 % CI] | p (Holm) | n |",
+            "|---|---|---|---|---|",
+        ]
+        for p in rep.paired:
+            if (p.controller_a, p.controller_b) != (other, base) or p.metric not in PRINTED_METRICS:
+                continue
+            ci = f"[{p.ci_low:+.3f}, {p.ci_high:+.3f}]" if math.isfinite(p.ci_low) else "[-]"
+            lines.append(
+                f"  {p.family:26s} {p.metric:18s} {p.median_diff:+9.3f} {ci}  p_holm {p.p_holm:.2g}  n {p.n}"
+            )
+            md.append(f"| {p.family} | {p.metric} | {p.median_diff:+.3f} {ci} | {p.p_holm:.2g} | {p.n} |")
+        md.append("")
+    if len(wanted) < 2:
+        lines.append("(one controller: no paired comparison)")
+    wrote = [str(p) for p in (folder / "runs.csv", rep.summary_csv, rep.paired_csv, rep.markdown, rep.html)]
+    data: dict[str, Any] = {
+        "runs": len(res.rows),
+        "report": str(rep.markdown),
+        "paired": [
+            {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(p).items()}
+            for p in rep.paired
+        ],
+        "wrote": wrote,
+    }
+    return "\n".join(md), lines, data

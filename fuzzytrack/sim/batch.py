@@ -36,7 +36,7 @@ import numpy.typing as npt
 from fuzzy.controller import Controller
 from fuzzytrack.sim.camera import CameraParams, Sensor, draw_errors
 from fuzzytrack.sim.plant import DriveParams
-from fuzzytrack.sim.run import SimConfig
+from fuzzytrack.sim.run import SimConfig, SimRun
 from fuzzytrack.sim.scenarios import Scenario
 
 __all__ = ["BatchRun", "frame_count", "project_rows", "simulate_batch", "step_drive"]
@@ -112,6 +112,41 @@ class BatchRun:
             **per_frame,
         )
 
+    def run(self, row: int, *, vision: bool = False) -> SimRun:
+        """Run ``row`` as a :class:`fuzzytrack.sim.SimRun` (for run logs, plots and the analysis)."""
+        return SimRun(
+            scenario=self.scenarios[row],
+            controller=self.controller,
+            seed=self.seeds[row],
+            dt_s=self.dt_s,
+            t_s=self.t_s.copy(),
+            **{
+                name: getattr(self, name)[row].copy()
+                for name in (
+                    "x_m",
+                    "y_m",
+                    "theta_rad",
+                    "left_sps",
+                    "right_sps",
+                    "ball_x_m",
+                    "ball_y_m",
+                    "ball_visible",
+                    "lighting",
+                    "found",
+                    "x_offset_px",
+                    "box_size_px",
+                    "left_rate",
+                    "right_rate",
+                    "command",
+                    "true_found",
+                    "true_x_offset_px",
+                    "true_box_size_px",
+                )
+            },
+            vision=vision,
+            config=self.config,
+        )
+
     @property
     def ball_distance_m(self) -> Array:
         """Axle-centre-to-ball distance, shape ``(R, n)``."""
@@ -163,7 +198,10 @@ def _sinc_half(a: Array) -> Array:
 def step_drive(params: DriveParams, dt: float, state: Array, left_rate: Array, right_rate: Array) -> Array:
     """Advance poses and wheel rates ``state`` (shape ``(5, R)``) by one frame; returns the new state.
 
-    The arithmetic of :func:`fuzzytrack.sim.plant.make_plant`'s update, on arrays.
+    The arithmetic of :func:`fuzzytrack.sim.plant.make_plant`'s update, on arrays: the
+    wheel ramps are stepped sub-step by sub-step (each depends on the last), the speeds,
+    turns and arc lengths of all sub-steps are then computed at once on ``(substeps, R)``
+    arrays, and the heading and position are summed in the reference's order.
     """
     out = state.copy()
     x, y, th, wl, wr = out
@@ -180,19 +218,29 @@ def step_drive(params: DriveParams, dt: float, state: Array, left_rate: Array, r
     dmax = accel * h
     mps = params.metres_per_step
     base = params.wheel_base_m
-    for _ in range(n):
-        dl = np.maximum(-dmax, np.minimum(dmax, target_l - wl))
-        dr = np.maximum(-dmax, np.minimum(dmax, target_r - wr))
-        vl = (wl + dl - 0.5 * dl * (np.abs(dl) / accel) / h) * mps
-        vr = (wr + dr - 0.5 * dr * (np.abs(dr) / accel) / h) * mps
-        wl += dl
-        wr += dr
-        dth = (vr - vl) / base * h
-        s = (0.5 * (vl + vr)) * h * _sinc_half(dth)
-        mid = th + 0.5 * dth
-        x += s * np.cos(mid)
-        y += s * np.sin(mid)
-        th += dth
+    R = state.shape[1]
+    w0 = np.empty((2, n, R))  # wheel rate at the start of each sub-step (left, right)
+    dw = np.empty((2, n, R))  # its change over the sub-step
+    for j in range(n):
+        w0[0, j], w0[1, j] = wl, wr
+        dw[0, j] = np.maximum(-dmax, np.minimum(dmax, target_l - wl))
+        dw[1, j] = np.maximum(-dmax, np.minimum(dmax, target_r - wr))
+        wl += dw[0, j]
+        wr += dw[1, j]
+    # Mean rate over the sub-step of a linear ramp by d lasting |d| / accel, then held.
+    vel = (w0 + dw - 0.5 * dw * (np.abs(dw) / accel) / h) * mps
+    vl, vr = vel[0], vel[1]
+    dth = (vr - vl) / base * h
+    arc = (0.5 * (vl + vr)) * h * _sinc_half(dth)
+    th_at = np.empty((n, R))  # heading at the start of each sub-step
+    for j in range(n):
+        th_at[j] = th
+        th += dth[j]
+    mid = th_at + 0.5 * dth
+    ax, ay = arc * np.cos(mid), arc * np.sin(mid)
+    for j in range(n):
+        x += ax[j]
+        y += ay[j]
     return out
 
 

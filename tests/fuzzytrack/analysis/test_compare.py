@@ -259,7 +259,7 @@ def test_compare_cli_bad_input_is_one_line(tmp_path: Path) -> None:
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
 
 
-def test_demo_small_prints_table_then_path_last(tmp_path: Path) -> None:
+def test_demo_small_prints_differences_then_path_last(tmp_path: Path) -> None:
     out = tmp_path / "demo"
     r = subprocess.run(
         [
@@ -273,6 +273,10 @@ def test_demo_small_prints_table_then_path_last(tmp_path: Path) -> None:
             "static_off_centre",
             "--controller",
             "crisp",
+            "--controller",
+            "fuzzy",
+            "--seeds",
+            "6",
             "--no-analysis",
         ],
         capture_output=True,
@@ -284,9 +288,21 @@ def test_demo_small_prints_table_then_path_last(tmp_path: Path) -> None:
     lines = r.stdout.strip().splitlines()
     assert lines[-1] == str(out / "report.md")
     assert lines[0].startswith("scenario") and any(line.startswith("static_off_centre") for line in lines)
-    assert "simulating" in r.stderr  # the tqdm bar
-    assert (out / "report.html").is_file() and (out / "metrics.csv").is_file()
-    assert (out / "runs" / "static_off_centre--crisp.jsonl").is_file()
+    # Every comparison is a measured difference over the seeds, never a verdict of one run.
+    diffs = [line for line in lines if line.strip().startswith("named/static_off_centre")]
+    assert diffs and all("[" in line and "p_holm" in line and "n 6" in line for line in diffs)
+    assert "holds" not in r.stdout and "FAILS" not in r.stdout
+    assert "experiment" in r.stderr and "simulating" in r.stderr  # the tqdm bars
+    for name in (
+        "report.html",
+        "runs.csv",
+        "summary.csv",
+        "paired.csv",
+        "examples/report.md",
+        "examples/metrics.csv",
+    ):
+        assert (out / name).is_file(), name
+    assert (out / "examples" / "runs" / "static_off_centre--crisp.jsonl").is_file()
 
 
 def test_demo_unknown_scenario_is_an_error(capsys: pytest.CaptureFixture[str]) -> None:
@@ -310,6 +326,8 @@ def test_demo_rules_option_reaches_the_fuzzy_controller(tmp_path: Path) -> None:
         str(tmp_path / "d"),
         "--scenario",
         "static_off_centre",
+        "--seeds",
+        "2",
         "--no-analysis",
         "--quiet",
     ]
