@@ -60,7 +60,8 @@ def main() -> None:
     scenarios = [f.scenario(s) for s in range(per_seed) for f in twenty][: args.runs]
     results: dict[str, dict[str, float]] = {}
     print(
-        f"load average {os.getloadavg()}; {len(named)} named scenarios (reference), {len(scenarios)} batched runs"
+        f"load average {os.getloadavg()}; {len(named)} named scenarios (reference), "
+        f"{len(scenarios)} batched runs"
     )
     print(f"{'controller':12s} {'reference x':>12s} {'batched x/core':>15s} {'speed-up':>9s}")
     for name in CONTROLLERS:

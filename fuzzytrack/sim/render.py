@@ -221,10 +221,18 @@ class VisionSensor:
         Seed of the scene textures and the sensor noise.
     detector : object, optional
         Anything with ``detect(image) -> vision.Detection`` (:func:`default_detector`).
+    shake_deg : float
+        Standard deviation of a seeded per-frame yaw error of the camera (0.15 degrees,
+        about 1.5 px at the frame centre: a webcam on a moving robot vibrates).  The
+        detector is insensitive to the seeded texture and sensor noise alone (the same
+        detections for every seed), so without it the seed would not change the run.
     """
 
-    def __init__(self, params: CameraParams, *, seed: int, detector: Any = None) -> None:
+    def __init__(
+        self, params: CameraParams, *, seed: int, detector: Any = None, shake_deg: float = 0.15
+    ) -> None:
         self.renderer = SceneRenderer(params, seed=seed)
+        self._shake = np.radians(shake_deg) * np.random.default_rng([seed, 5]).standard_normal(1 << 16)
         self.detector = detector if detector is not None else default_detector()
         self.detector_name = (
             f"vision-in-the-loop:{getattr(self.detector, 'name', type(self.detector).__name__)}"
@@ -245,7 +253,8 @@ class VisionSensor:
         hit = self._memo.get(k)
         if hit is not None:
             return hit
-        frame = self.renderer.render(pose, ball if visible else None, lighting=lighting, frame_index=k)
+        shaken = (pose[0], pose[1], pose[2] + float(self._shake[k % len(self._shake)]))
+        frame = self.renderer.render(shaken, ball if visible else None, lighting=lighting, frame_index=k)
         det = self.detector.detect(frame)
         if det.found and det.x_offset_px is not None and det.box_size_px is not None:
             out = (1.0, float(det.x_offset_px), float(det.box_size_px))

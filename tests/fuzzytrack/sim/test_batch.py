@@ -88,3 +88,16 @@ def test_rendered_vision_in_a_batch_equals_reference() -> None:
     ref = simulate(sc, ctl, sensor=VisionSensor(cam, seed=3))
     batch = simulate_batch([sc], ctl, sensors=[VisionSensor(cam, seed=3)])
     _agree(ref, batch)
+
+
+@pytest.mark.slow
+def test_the_seed_changes_a_rendered_run_and_the_same_seed_repeats_it() -> None:
+    from fuzzytrack.sim.render import VisionSensor
+
+    sc = dataclasses.replace(load_scenarios()["lighting_change"], duration_s=1.0)
+    ctl = make_controller("fuzzy")
+    cam = SimConfig().camera
+    runs = [simulate_batch([sc], ctl, sensors=[VisionSensor(cam, seed=s)]) for s in (1, 2, 1)]
+    assert not np.array_equal(runs[0].x_offset_px, runs[1].x_offset_px)
+    np.testing.assert_array_equal(runs[0].x_offset_px, runs[2].x_offset_px)
+    np.testing.assert_array_equal(runs[0].x_m, runs[2].x_m)
