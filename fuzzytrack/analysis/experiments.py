@@ -103,11 +103,14 @@ class ControllerFactory:
         """Name plus the sha256 of the rule file's bytes (the rows depend on both)."""
         if self.rules is None:
             return self.name
+        path = Path(self.rules)
+        if not path.is_file() and ":" in self.rules:  # a Python spec, FILE.py:NAME
+            path = Path(self.rules.rsplit(":", 1)[0])
         try:
-            digest = hashlib.sha256(Path(self.rules).read_bytes()).hexdigest()
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
         except OSError as exc:
             raise ValueError(f"{self.rules}: cannot read rule file ({exc.strerror})") from None
-        return f"{self.name}:{digest}"
+        return f"{self.name}:{self.rules}:{digest}"
 
 
 def _chosen(spec: ExperimentSpec, families: Sequence[str] | None) -> list[Family]:

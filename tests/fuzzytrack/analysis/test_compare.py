@@ -293,16 +293,11 @@ def test_demo_small_prints_differences_then_path_last(tmp_path: Path) -> None:
     assert diffs and all("[" in line and "p_holm" in line and "n 6" in line for line in diffs)
     assert "holds" not in r.stdout and "FAILS" not in r.stdout
     assert "experiment" in r.stderr and "simulating" in r.stderr  # the tqdm bars
-    for name in (
-        "report.html",
-        "runs.csv",
-        "summary.csv",
-        "paired.csv",
-        "examples/report.md",
-        "examples/metrics.csv",
-    ):
+    experiment = ("runs.csv", "summary.csv", "paired.csv", "report.md", "report.html")
+    for name in ("report.html", "metrics.csv", *(f"experiment/{f}" for f in experiment)):
         assert (out / name).is_file(), name
-    assert (out / "examples" / "runs" / "static_off_centre--crisp.jsonl").is_file()
+    assert (out / "runs" / "static_off_centre--crisp.jsonl").is_file()
+    assert "Measured differences" in (out / "report.md").read_text()
 
 
 def test_demo_unknown_scenario_is_an_error(capsys: pytest.CaptureFixture[str]) -> None:
