@@ -110,3 +110,10 @@ BATCH_VS_REFERENCE_RATE = 1e-12
 #: Real-log metrics on hand-made logs: the known answers are sums of a few exact decimals,
 #: equal up to float rounding.
 REAL_LOG_METRIC_TOL = 1e-9
+
+# Firmware in the loop (tests/fuzzytrack/sim/test_firmware_loop.py): a robot that "holds still"
+# in front of a ball at the stop distance moves its axle by less than this (m) and turns by
+# less than FIRMWARE_LOOP_HOLD_RAD once the first (ball-not-yet-seen) frame is past; camera
+# noise of 2 px around the stop zone makes the chip nudge a few 0.5 mm steps either way.
+FIRMWARE_LOOP_HOLD_M = 0.01
+FIRMWARE_LOOP_HOLD_RAD = 0.02

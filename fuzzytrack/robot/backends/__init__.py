@@ -69,6 +69,10 @@ class FirmwareBackend(Protocol):
         """The motor state now."""
         ...
 
+    def positions(self) -> tuple[int, int]:
+        """Signed step counts (left, right) now: ``motors().position_steps``, cheaper."""
+        ...
+
     def close(self) -> None:
         """Release the back end."""
         ...

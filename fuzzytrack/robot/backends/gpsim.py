@@ -127,6 +127,10 @@ class GpsimFirmware:
         """Not observable through the usart bridge."""
         raise OSError("motor state is not available from the gpsim back end")
 
+    def positions(self) -> tuple[int, int]:
+        """Not observable through the usart bridge."""
+        raise OSError("motor positions are not available from the gpsim back end")
+
     def close(self) -> None:
         """Quit gpsim and remove its temporary files (idempotent)."""
         self._session.close()

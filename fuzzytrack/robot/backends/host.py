@@ -106,5 +106,10 @@ class HostFirmware:
             rate_q=(int(lib.fwhost_rate_q(0)), int(lib.fwhost_rate_q(1))),
         )
 
+    def positions(self) -> tuple[int, int]:
+        """Signed step counts (left, right) since reset."""
+        pos = self._lib.fwhost_position
+        return (int(pos(0)), int(pos(1)))
+
     def close(self) -> None:
         """Nothing to release (the library stays loaded for the process)."""

@@ -1,0 +1,405 @@
+"""Firmware in the loop: the real firmware closes the simulated loop.
+
+The Python loop (:mod:`fuzzytrack.sim.run`) models the drive; here the firmware moves it.
+Per camera frame the simulated camera's measurement (the same seeded
+:class:`~fuzzytrack.sim.camera.GeometricSensor` draws as the Python loop, same latency)
+goes to a :class:`~fuzzytrack.robot.backends.FirmwareBackend` as the message
+``track`` would send: a measurement frame (``track --on-chip``: the chip runs its crisp
+rule or its fuzzy tables) for ``crisp`` and ``fuzzy-fixed``, or a rate frame carrying a
+host-side controller's decision.  The bytes travel a simulated wire: byte ``i`` of a
+message sent at ``t`` reaches the chip's UART at ``t + (i + 1) * 10 / baud`` (8N1), after
+the previous message has left the line; the chip's replies come back the same way.
+
+One clock: the back end's own tick (``tick_hz``: 5 kHz timer ticks for the host build,
+instruction cycles at 20 MHz / 4 for gpsim).  Between events (byte arrivals, frame
+times) the chip runs in chunks of at most ``pose_step_s``; after each chunk its signed
+step counters are read and the pose advances by the arc those step counts make
+(left and right rim travel ``d_l, d_r``, ``dtheta = (d_r - d_l) / wheel_base``, chord
+``(d_l + d_r) / 2 * sinc(dtheta / 2)``), so the wheels move by the firmware's STEP/DIR
+outputs, never by the Python drive model.
+
+Wire faults (:class:`WireFaults`): each host byte dropped or corrupted (one random bit
+flipped) at a rate, and the link cut (every byte lost, both ways) for an interval; the
+chip's watchdog stop then shows in the trajectory and is counted.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from fuzzy.controller import Controller
+from fuzzytrack.robot.backends import FirmwareBackend
+from fuzzytrack.robot.protocol import (
+    REPLY_FLAG_WATCHDOG,
+    ReplyParser,
+    StatusReply,
+    dequantise_rate,
+    encode_command,
+    encode_measurement,
+    encode_rates,
+)
+from fuzzytrack.sim.camera import GeometricSensor, Sensor, project_ball
+from fuzzytrack.sim.run import COMMAND_CODES, SimConfig, SimRun
+from fuzzytrack.sim.scenarios import Scenario
+from fuzzytrack.sim.stepgen import DEFAULT_CONFIG, RATE_MAX_Q
+
+__all__ = [
+    "CHIP_CONTROLLERS",
+    "FirmwareLoopConfig",
+    "FirmwareLoopRun",
+    "WireFaults",
+    "message_mode",
+    "simulate_firmware",
+]
+
+#: Controllers the chip runs itself from a measurement frame (flag ``fuzzy`` selects the tables).
+CHIP_CONTROLLERS: dict[str, bool] = {"crisp": False, "fuzzy-fixed": True}
+
+
+@dataclass(frozen=True, slots=True)
+class WireFaults:
+    """Faults on the simulated host -> chip wire.
+
+    Parameters
+    ----------
+    drop_rate : float
+        Probability that a host byte never reaches the chip.
+    corrupt_rate : float
+        Probability that a host byte arrives with one random bit flipped.
+    cut_start_s : float or None
+        Start of a link cut (s of scenario time); None for none.
+    cut_s : float
+        Length of the cut: every byte either way that would arrive within it is lost.
+    seed : int
+        Added to the scenario seed for the fault draws.
+    """
+
+    drop_rate: float = 0.0
+    corrupt_rate: float = 0.0
+    cut_start_s: float | None = None
+    cut_s: float = 0.0
+    seed: int = 7919
+
+    def __post_init__(self) -> None:
+        for name in ("drop_rate", "corrupt_rate"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"WireFaults.{name} must lie in 0..1, got {v!r}")
+        if self.cut_s < 0.0:
+            raise ValueError(f"WireFaults.cut_s must be >= 0, got {self.cut_s!r}")
+
+    def cut(self, t_s: float) -> bool:
+        """Whether the link is cut at ``t_s``."""
+        return self.cut_start_s is not None and self.cut_start_s <= t_s < self.cut_start_s + self.cut_s
+
+
+@dataclass(frozen=True, slots=True)
+class FirmwareLoopConfig:
+    """How the firmware is wired into the loop.
+
+    Parameters
+    ----------
+    baud : int
+        Line rate (8N1, 10 bits a byte); the firmware's 9600.
+    on_chip : bool or None
+        Send measurement frames (the chip decides) rather than rate frames (the host
+        controller decides).  None: on chip for :data:`CHIP_CONTROLLERS`, else rates.
+    pose_step_s : float
+        Longest chip run between two reads of its step counters (2 ms: one ramp tick).
+    faults : WireFaults
+        Faults on the wire.
+    """
+
+    baud: int = 9600
+    on_chip: bool | None = None
+    pose_step_s: float = 0.002
+    faults: WireFaults = field(default_factory=WireFaults)
+
+    def __post_init__(self) -> None:
+        if self.baud <= 0 or not self.pose_step_s > 0:
+            raise ValueError("FirmwareLoopConfig: baud and pose_step_s must be positive")
+
+
+@dataclass(frozen=True)
+class FirmwareLoopRun:
+    """A firmware-in-the-loop run: the per-frame trace plus what the wire and chip did.
+
+    Attributes
+    ----------
+    run : SimRun
+        The trace in the Python loop's form (metrics apply unchanged); ``left_sps`` and
+        ``right_sps`` are the chip's applied (ramped) rates, ``left_rate``/``right_rate``
+        its target rates from its latest reply (on chip) or the host's decision (rates).
+    firmware : str
+        ``"host"`` or ``"gpsim"``.
+    mode : str
+        ``"on-chip"`` or ``"rates"``.
+    position_steps : ndarray, shape (n, 2)
+        The chip's signed step counters (left, right) at each frame.
+    reply_latency_s : ndarray
+        Per answered frame, time from the first byte sent to the reply's last byte received.
+    watchdog_stops : int
+        Replies whose watchdog flag says the chip stopped the motors for lack of input.
+    frames_sent, replies, bytes_dropped, bytes_corrupted, bytes_cut : int
+        Wire counters.
+    """
+
+    run: SimRun
+    firmware: str
+    mode: str
+    position_steps: npt.NDArray[np.int64]
+    reply_latency_s: npt.NDArray[np.float64]
+    watchdog_stops: int
+    frames_sent: int
+    replies: int
+    bytes_dropped: int
+    bytes_corrupted: int
+    bytes_cut: int
+
+
+def message_mode(controller: Controller, on_chip: bool | None) -> str:
+    """``"on-chip"`` or ``"rates"`` for ``controller``; ValueError naming the choices otherwise."""
+    name = str(controller.name)
+    if on_chip is None:
+        return "on-chip" if name in CHIP_CONTROLLERS else "rates"
+    if on_chip and name not in CHIP_CONTROLLERS:
+        raise ValueError(
+            f"the chip does not run controller {name!r}; choose one of {', '.join(CHIP_CONTROLLERS)} "
+            "or send its decisions as rate frames"
+        )
+    return "on-chip" if on_chip else "rates"
+
+
+def _arc(pose: list[float], d_left_m: float, d_right_m: float, wheel_base_m: float) -> None:
+    dth = (d_right_m - d_left_m) / wheel_base_m
+    s = 0.5 * (d_left_m + d_right_m)
+    h = 0.5 * dth
+    chord = s * (1.0 - h * h / 6.0 if abs(h) < 1e-6 else math.sin(h) / h)
+    mid = pose[2] + h
+    pose[0] += chord * math.cos(mid)
+    pose[1] += chord * math.sin(mid)
+    pose[2] += dth
+
+
+def simulate_firmware(
+    scenario: Scenario,
+    controller: Controller,
+    firmware: FirmwareBackend,
+    *,
+    config: SimConfig | None = None,
+    loop: FirmwareLoopConfig | None = None,
+    sensor: Sensor | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> FirmwareLoopRun:
+    """Run ``scenario`` with ``firmware`` driving the wheels.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Ball motion, seed and duration (as for :func:`fuzzytrack.sim.run.simulate`).
+    controller : fuzzy.Controller
+        Decides on the host (rate frames), or names the chip's controller (on chip).
+    firmware : FirmwareBackend
+        The chip; it is reset first.
+    config : SimConfig, optional
+        Frame rate, drive geometry and camera (the drive's rate and ramp are the chip's).
+    loop : FirmwareLoopConfig, optional
+        Baud rate, message mode, wire faults.
+    sensor : Sensor, optional
+        The camera's measurement model; the seeded geometric one by default.
+    progress : callable, optional
+        Called with the frame index after each frame.
+
+    Returns
+    -------
+    FirmwareLoopRun
+    """
+    cfg = config if config is not None else SimConfig()
+    lc = loop if loop is not None else FirmwareLoopConfig()
+    mode = message_mode(controller, lc.on_chip)
+    fuzzy_on_chip = CHIP_CONTROLLERS.get(str(controller.name), False)
+    n = math.floor(scenario.duration_s / cfg.dt_s + 1e-9) + 1
+    t = np.arange(n, dtype=np.float64) * cfg.dt_s
+    if sensor is None:
+        sensor = GeometricSensor(cfg.camera, n_frames=n, seed=scenario.seed, dropout=cfg.dropout)
+    bx, by = scenario.ball_xy(t)
+    vis = scenario.ball_visible(t)
+    light = scenario.lighting_level(t)
+    hz = int(firmware.tick_hz)
+    byte_ticks = 10.0 * hz / lc.baud
+    chunk = max(1, round(lc.pose_step_s * hz))
+    drive = cfg.drive
+    mps = drive.metres_per_step
+    rng = np.random.default_rng(scenario.seed + lc.faults.seed)
+    faults = lc.faults
+    half = cfg.camera.width_px / 2.0
+
+    firmware.reset()
+    firmware.tx_read()
+    parser = ReplyParser()
+    pose = [float(v) for v in scenario.robot_pose]
+    last_pos = firmware.positions()
+    now = 0  # chip ticks
+    line_free = 0.0  # host -> chip line busy until this tick
+    back_free = 0.0  # chip -> host line busy until this tick
+    pending: list[tuple[int, int]] = []  # (arrival tick, byte) host -> chip
+    inflight: list[tuple[float, int]] = []  # (arrival tick, byte) chip -> host
+    sent_at: dict[int, int] = {}
+    latencies: list[float] = []
+    counters = {"dropped": 0, "corrupted": 0, "cut": 0}
+    watchdog_stops = 0
+    last_target = (0, 0)
+    last_command = ""
+    lat = cfg.camera.latency_frames
+    delay: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)] * lat
+
+    out = {k: np.zeros(n) for k in ("x", "y", "th", "lsps", "rsps", "found", "xo", "box", "lr", "rr")}
+    steps = np.zeros((n, 2), dtype=np.int64)
+    letters: list[str] = []
+
+    def run_to(target: int) -> None:
+        nonlocal now, last_pos, back_free
+        while now < target:
+            nxt = min(target, now + chunk)
+            if pending and pending[0][0] < nxt:
+                nxt = max(now, pending[0][0])
+            if nxt > now:
+                firmware.advance_ticks(nxt - now)
+                pos = firmware.positions()
+                _arc(
+                    pose,
+                    (pos[0] - last_pos[0]) * mps,
+                    (pos[1] - last_pos[1]) * mps,
+                    drive.wheel_base_m,
+                )
+                last_pos = pos
+                now = nxt
+            while pending and pending[0][0] <= now:
+                firmware.rx(bytes([pending.pop(0)[1]]))
+            tx = firmware.tx_read()
+            for b in tx:
+                back_free = max(back_free, float(now)) + byte_ticks
+                if faults.cut(back_free / hz):
+                    counters["cut"] += 1
+                    continue
+                inflight.append((back_free, b))
+            if inflight and inflight[0][0] <= now:
+                deliver()
+
+    def deliver() -> None:
+        # Reply bytes that have arrived by now, each at its own arrival tick.
+        nonlocal watchdog_stops, last_target, last_command
+        while inflight and inflight[0][0] <= now:
+            arrived, b = inflight.pop(0)
+            for reply in parser.feed(bytes([b])):
+                if not isinstance(reply, StatusReply):
+                    continue
+                start = sent_at.pop(reply.seq, None)
+                if start is not None:
+                    latencies.append((arrived - start) / hz)
+                if reply.flags & REPLY_FLAG_WATCHDOG:
+                    watchdog_stops += 1
+                last_target = (reply.left_rate_q, reply.right_rate_q)
+                last_command = reply.command or ""
+
+    for k in range(n):
+        frame_tick = round(t[k] * hz)
+        run_to(frame_tick)
+        # Reply bytes still travelling are delivered at their own times on later frames.
+        m = firmware.motors()
+        steps[k] = m.position_steps
+        out["x"][k], out["y"][k], out["th"][k] = pose
+        out["lsps"][k] = DEFAULT_CONFIG.steps_per_s(m.rate_q[0])
+        out["rsps"][k] = DEFAULT_CONFIG.steps_per_s(m.rate_q[1])
+        now_meas = sensor.measure(
+            k, (pose[0], pose[1], pose[2]), (float(bx[k]), float(by[k])), bool(vis[k]), float(light[k])
+        )
+        if lat:
+            delay.append(now_meas)
+            meas = delay.pop(0)
+        else:
+            meas = now_meas
+        found = meas[0] > 0.5
+        xo = min(half, max(-half, meas[1])) if found else 0.0
+        box = max(0.0, meas[2]) if found else 0.0
+        out["found"][k], out["xo"][k], out["box"][k] = float(found), meas[1], meas[2]
+        seq = k & 0xFF
+        if mode == "on-chip":
+            message = encode_measurement(
+                seq, found=found, fuzzy=fuzzy_on_chip, x_offset_px=xo, box_size_px=box
+            )
+        else:
+            d = controller.decide(xo, box, found)
+            if d.command is not None and controller.kind == "letters":
+                message = encode_command(seq, d.command)
+            else:
+                message = encode_rates(seq, d.left_rate, d.right_rate)
+            last_target = (round(d.left_rate * RATE_MAX_Q), round(d.right_rate * RATE_MAX_Q))
+            last_command = d.command or ""
+        sent_at[seq] = frame_tick
+        start = max(float(frame_tick), line_free)
+        for i, b in enumerate(message):
+            arrive = start + (i + 1) * byte_ticks
+            if faults.cut(arrive / hz):
+                counters["cut"] += 1
+                continue
+            if faults.drop_rate and rng.random() < faults.drop_rate:
+                counters["dropped"] += 1
+                continue
+            if faults.corrupt_rate and rng.random() < faults.corrupt_rate:
+                b ^= 1 << int(rng.integers(0, 8))
+                counters["corrupted"] += 1
+            pending.append((math.ceil(arrive), b))
+        line_free = start + len(message) * byte_ticks
+        out["lr"][k] = dequantise_rate(last_target[0])
+        out["rr"][k] = dequantise_rate(last_target[1])
+        letters.append(last_command if last_command in COMMAND_CODES else "")
+        if progress is not None:
+            progress(k)
+
+    proj = project_ball(cfg.camera, out["x"], out["y"], out["th"], bx, by)
+    run = SimRun(
+        scenario=scenario.name,
+        controller=f"{controller.name}@{firmware.name}",
+        seed=scenario.seed,
+        dt_s=cfg.dt_s,
+        t_s=t,
+        x_m=out["x"],
+        y_m=out["y"],
+        theta_rad=out["th"],
+        left_sps=out["lsps"],
+        right_sps=out["rsps"],
+        ball_x_m=bx,
+        ball_y_m=by,
+        ball_visible=vis,
+        lighting=light,
+        found=out["found"] > 0.5,
+        x_offset_px=out["xo"],
+        box_size_px=out["box"],
+        left_rate=out["lr"],
+        right_rate=out["rr"],
+        command=np.array(letters, dtype="<U1"),
+        true_found=proj.found & vis,
+        true_x_offset_px=np.where(vis, proj.x_offset_px, 0.0),
+        true_box_size_px=np.where(vis, proj.box_size_px, 0.0),
+        vision=scenario.vision,
+        config=cfg,
+    )
+    return FirmwareLoopRun(
+        run=run,
+        firmware=str(firmware.name),
+        mode=mode,
+        position_steps=steps,
+        reply_latency_s=np.asarray(latencies, dtype=np.float64),
+        watchdog_stops=watchdog_stops,
+        frames_sent=n,
+        replies=len(latencies),
+        bytes_dropped=counters["dropped"],
+        bytes_corrupted=counters["corrupted"],
+        bytes_cut=counters["cut"],
+    )
