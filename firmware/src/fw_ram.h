@@ -8,11 +8,10 @@
  * selects it only when it changes. So every global of the portable logic and
  * of the PIC HAL sits at a fixed address in bank 0 (0x20..0x6F), the bank of
  * the registers the hot paths use (PORTB, PIR1, RCSTA, RCREG, TXREG); that
- * removed about 600 program words, which keeps the image inside the first of
- * the 16F877A's four 2,048-word program pages (8,192 words in all; the budget
- * this firmware keeps, firmware/README.md "Resources"). The 16F877A has 368
- * bytes of RAM in four banks; bank 0 holds 80 general-purpose bytes
- * (0x20..0x6F) plus 16 shared with the other banks (0x70..0x7F). gplink rejects two variables at one address ("More absolute
+ * removed about 600 program words (of the 16F877A's 8,192, in four 2,048-word
+ * pages; firmware/README.md "Resources"). The 16F877A has 368 bytes of RAM in
+ * four banks; bank 0 holds 80 general-purpose bytes (0x20..0x6F) plus 16
+ * shared with the other banks (0x70..0x7F), and everything here must fit it. gplink rejects two variables at one address ("More absolute
  * sections use same address"), and the static checks below keep the map
  * inside bank 0. SDCC's own temporaries and the generated tables' stay
  * relocatable (the linker puts them in the other banks).

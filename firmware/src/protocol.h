@@ -121,8 +121,8 @@ FW_AT(FW_RAM_PROTO_CRC) extern uint8_t proto_crc;
 /* One CRC-8 step: proto_crc becomes the CRC of the bytes so far followed by
  * b. Byte-wise in closed form (protocol.c), no loop and no table: about 40
  * instructions on the pic14, where the 8 shift/xor rounds took 198 cycles
- * and a 256-byte table would take 256 words of the 16F877A's first 2,048-word
- * program page (the budget this firmware keeps, firmware/README.md). */
+ * and a 256-byte table would take 256 program words (the 16F877A has 8,192 in
+ * four pages, firmware/README.md "Resources"). */
 void proto_crc_byte(uint8_t b);
 
 /* Reset the parser and zero the counters. */

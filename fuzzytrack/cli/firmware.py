@@ -131,6 +131,18 @@ def run_bench(args: argparse.Namespace) -> int:
     out["crc8_byte_cycles"] = res.crc8_byte_cycles
     out["calibration_cycles"] = res.calibration_cycles
     out["fuzzy_update_cycles"] = res.fuzzy_update_cycles
+    out["fuzzy_update_with_ticks_cycles"] = res.fuzzy_update_with_ticks_cycles
+    w = res.fis_worst
+    out["fis_eval_all_inputs"] = (
+        {
+            "worst_cycles": w.worst_cycles,
+            "best_cycles": w.best_cycles,
+            "worst_x_offset_q": w.worst_x_offset_q,
+            "worst_box_size_q": w.worst_box_size_q,
+        }
+        if w is not None
+        else None
+    )
     out["budget_cycles"] = res.budget_cycles
     out["within_budget"] = res.within_budget
     if args.json:
@@ -141,6 +153,15 @@ def run_bench(args: argparse.Namespace) -> int:
             if s is not None:
                 print(f"  {name:<14} {s.min:>6} {s.mean:>9.1f} {s.max:>6}   ({s.micros():.0f} us max)")
         print(f"  {'crc8 / byte':<14} {res.crc8_byte_cycles:>6}")
+        if w is not None:
+            print(
+                f"  fis_eval on all 65,536 inputs: {w.best_cycles}..{w.worst_cycles} cycles with the call, "
+                f"worst at x_offset_q {w.worst_x_offset_q}, box_size_q {w.worst_box_size_q} (a bench point)"
+            )
+        print(
+            f"  fuzzy update with the tick interrupt at the maximum step rate: "
+            f"<= {res.fuzzy_update_with_ticks_cycles} cycles elapsed (context save not included)"
+        )
         verdict = "within" if res.within_budget else "OVER"
         print(
             f"  fuzzy control update {res.fuzzy_update_cycles} cycles: "

@@ -8,6 +8,10 @@ at each (``fuzzytrack firmware bench``).
 
 from __future__ import annotations
 
+import math
+import re
+import subprocess
+import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,11 +19,15 @@ from typing import Final
 
 from fuzzytrack.pic.build import build, parse_map_symbols
 from fuzzytrack.pic.gpsim import GpsimScript, parse_breaks, parse_cycles, run_gpsim
-from fuzzytrack.pic.toolchain import FCY_HZ, find_toolchain, get_target
+from fuzzytrack.pic.toolchain import FCY_HZ, FIRMWARE_DIR, find_toolchain, get_target
 
-__all__ = ["BENCH_POINTS", "BenchResult", "CycleStat", "bench"]
+__all__ = ["BENCH_POINTS", "BenchResult", "CycleStat", "FisWorstCase", "bench", "fis_worst_case"]
 
-#: Inputs of ``bench_pic.c`` (``bench_x``/``bench_box``), in order.
+#: Instruction cycles per timer tick (5 MHz / APP_TICK_HZ 5000, firmware/src/config.h).
+TICK_PERIOD_CYCLES: Final = 1000
+
+#: Inputs of ``bench_pic.c`` (``bench_x``/``bench_box``), in order; the last one is replaced by
+#: the worst case of ``fis_eval_q`` over all inputs (:func:`fis_worst_case`).
 BENCH_POINTS: Final[tuple[tuple[int, int], ...]] = (
     (0, 60),
     (28, 60),
@@ -30,8 +38,74 @@ BENCH_POINTS: Final[tuple[tuple[int, int], ...]] = (
     (-60, 240),
     (127, 5),
     (-128, 255),
+    (-113, 15),
 )
 _BENCH_TICKS = 16
+
+
+@dataclass(frozen=True, slots=True)
+class FisWorstCase:
+    """``fis_eval_q`` timed on every one of the 65,536 input pairs (Timer1 in gpsim).
+
+    Parameters
+    ----------
+    worst_cycles, best_cycles : int
+        Largest and smallest cost of one call, argument passing included.
+    worst_x_offset_q, worst_box_size_q : int
+        The first input pair (x_offset_q major) with the largest cost.
+    """
+
+    worst_cycles: int
+    best_cycles: int
+    worst_x_offset_q: int
+    worst_box_size_q: int
+
+
+def fis_worst_case(
+    target: str, tables_dir: str | Path | None = None, *, timeout_s: float = 900.0
+) -> FisWorstCase:
+    """Build ``firmware/tests/fis_worst_pic.c`` with the tables and run it in gpsim over all inputs.
+
+    Raises
+    ------
+    ToolchainError
+        SDCC, gputils or gpsim is missing.
+    OSError
+        The harness did not build, or gpsim did not report the result.
+    """
+    t = get_target(target)
+    tools = find_toolchain(need_gpsim=True)
+    tables = Path(tables_dir) if tables_dir is not None else FIRMWARE_DIR / "generated"
+    port = "-mpic14" if t.name == "16f877a" else "-mpic16"
+    arch = [port, f"-p{t.name}", "--use-non-free", "--std-c99"]
+    inc = [f"-I{tables}", f"-I{FIRMWARE_DIR / 'hal' / 'pic'}", f"-I{FIRMWARE_DIR / 'src'}"]
+    inc.append(f"-I{FIRMWARE_DIR / 'include'}")
+    fis_flags = ["-DFIS_EVAL_Q_ONLY", "--include", str(FIRMWARE_DIR / "hal" / "pic" / "pic_fis_ram.h")]
+    sdcc = str(tools.sdcc)
+    with tempfile.TemporaryDirectory(prefix="fuzzytrack_fisworst_") as tmp:
+        steps = [
+            [sdcc, *arch, *fis_flags, *inc, "-c", str(tables / "fuzzy_tables.c"), "-o", "ft.o"],
+            [sdcc, *arch, *inc, "-c", str(FIRMWARE_DIR / "tests" / "fis_worst_pic.c"), "-o", "w.o"],
+            [sdcc, *arch[:3], "-o", "w.hex", "w.o", "ft.o"],
+        ]
+        for cmd in steps:
+            r = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, check=False, timeout=300)
+            if r.returncode != 0:
+                raise OSError(f"`{' '.join(cmd)}` failed:\n{(r.stdout + r.stderr)[-2000:]}")
+        names = ("worst_lo", "worst_hi", "worst_x", "worst_box", "best_lo", "best_hi", "cal_lo")
+        script = GpsimScript(t.name).break_exec("_done").run().add(*(f"_{n}" for n in names))
+        out = run_gpsim(Path(tmp) / "w.cod", script, timeout_s=timeout_s)
+    got = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"_(\w+) = 0x([0-9A-Fa-f]+)", out)}
+    if not all(n in got for n in names):
+        raise OSError(f"fis_worst_pic: gpsim did not report {names}:\n{out[-1500:]}")
+    cal = got["cal_lo"]
+    x = got["worst_x"]
+    return FisWorstCase(
+        worst_cycles=(got["worst_hi"] << 8 | got["worst_lo"]) - cal,
+        best_cycles=(got["best_hi"] << 8 | got["best_lo"]) - cal,
+        worst_x_offset_q=x - 256 if x > 127 else x,
+        worst_box_size_q=got["worst_box"],
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,6 +156,9 @@ class BenchResult:
         Cost of an empty ``bench_begin(); bench_end();`` pair, subtracted.
     budget_cycles : int
         The fuzzy control update budget for this target.
+    fis_worst : FisWorstCase or None
+        ``fis_eval_q`` over all inputs; its worst input is the last bench point, so
+        ``fis_eval.max`` and the fuzzy maxima include the worst case.
     """
 
     target: str
@@ -95,11 +172,28 @@ class BenchResult:
     crc8_byte_cycles: int
     calibration_cycles: int
     budget_cycles: int
+    fis_worst: FisWorstCase | None = None
 
     @property
     def fuzzy_update_cycles(self) -> int:
         """Worst fuzzy control update (controller share when measured, else the whole frame)."""
         return (self.fuzzy_control or self.fuzzy_frame).max
+
+    @property
+    def fuzzy_update_with_ticks_cycles(self) -> int:
+        """Elapsed cycles of the worst fuzzy update with the timer interrupt running at the
+        maximum step rate: the smallest ``T`` with ``T >= U + ceil(T / 1000) * tick.max``
+        (``U`` the update, one tick per 1,000 cycles, each costing at most the worst measured
+        ``app_tick`` with both motors stepping at full rate). The interrupt's own entry and
+        exit (context save) are not in ``tick`` and not in this figure."""
+        u, k = self.fuzzy_update_cycles, self.tick.max
+        total = u
+        for _ in range(100):
+            nxt = u + math.ceil(total / TICK_PERIOD_CYCLES) * k
+            if nxt == total:
+                break
+            total = nxt
+        return total
 
     @property
     def within_budget(self) -> bool:
@@ -151,7 +245,11 @@ def bench(
     """
     t = get_target(target)
     find_toolchain(need_gpsim=True)
-    res = build(t.name, tables_dir, bench=True, firmware_dir=firmware_dir, extra_cflags=extra_cflags)
+    worst = fis_worst_case(t.name, tables_dir)
+    flags = (
+        f"-DBENCH_WORST_X={worst.worst_x_offset_q} -DBENCH_WORST_BOX={worst.worst_box_size_q}u {extra_cflags}"
+    )
+    res = build(t.name, tables_dir, bench=True, firmware_dir=firmware_dir, extra_cflags=flags.strip())
     symbols = parse_map_symbols(res.map_path)
     try:
         begin, end, done = symbols["_bench_begin"], symbols["_bench_end"], symbols["_bench_done"]
@@ -214,4 +312,5 @@ def bench(
         crc8_byte_cycles=net[3 * n + 1 + _BENCH_TICKS],
         calibration_cycles=cal,
         budget_cycles=t.fuzzy_budget_cycles,
+        fis_worst=worst,
     )

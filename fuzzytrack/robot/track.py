@@ -391,7 +391,13 @@ def run_track(
             rule_sha256=sha256_of(rf) if rf is not None and Path(rf).is_file() else None,
             mode=mode,
             port=link.url if link is not None else None,
-            extra={"frame_period_s": frame_period_s, "ack_wait_s": wait_s, **(header_extra or {})},
+            extra={
+                "frame_period_s": frame_period_s,
+                "ack_wait_s": wait_s,
+                # The robot's identify reply at the start (None: it did not answer one).
+                "robot": link.identity.describe() if link is not None and link.identity is not None else None,
+                **(header_extra or {}),
+            },
         )
         w = RunLogWriter(log_path, header)
         for t, ev, detail in pending_events:

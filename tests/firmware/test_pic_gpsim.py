@@ -602,6 +602,12 @@ def test_bench_counts_cycles(target: str, pic_toolchain: Path) -> None:
     assert r.crisp_frame.min > r.crisp_control.max
     assert 0 < r.tick.max < 5_000_000 // _config()["APP_TICK_HZ"]
     assert r.crc8_byte_cycles > 0
+    # Issue 16 item 11: fis_eval timed on all 65,536 inputs; its worst input is the last bench
+    # point, so the bench's maxima are the worst case over all inputs.
+    w = r.fis_worst
+    assert w is not None and 0 < w.best_cycles <= w.worst_cycles
+    assert r.fis_eval.samples[-1] == r.fis_eval.max
+    assert r.fuzzy_update_with_ticks_cycles >= r.fuzzy_update_cycles + r.tick.max
 
 
 # ---------------------------------------------------------------------------

@@ -29,13 +29,25 @@
 #include "hal.h"
 #include "protocol.h"
 
-#define BENCH_N_POINTS 9u
+#define BENCH_N_POINTS 10u
+
+/* The input pair on which fis_eval_q() costs most: fuzzytrack/pic/bench.py
+ * finds it over all 65,536 pairs (tests/fis_worst_pic.c) and passes it in;
+ * the default is a pair whose two 4-bit cell fractions are 15 (all bits set:
+ * the most shift-add steps). */
+#ifndef BENCH_WORST_X
+#define BENCH_WORST_X (-113)
+#endif
+#ifndef BENCH_WORST_BOX
+#define BENCH_WORST_BOX 15u
+#endif
 
 /* (x_offset_q, box_size_q) spread over the input space: centre, the
  * forward band edges (+-28 codes = +-70 px), far left/right, the near/stop
- * and back zones (box 130..230, > 230) and "too small" (< 10). */
-static const int8_t bench_x[BENCH_N_POINTS] = {0, 28, -28, 100, -100, 10, -60, 127, -128};
-static const uint8_t bench_box[BENCH_N_POINTS] = {60, 60, 60, 40, 100, 150, 240, 5, 255};
+ * and back zones (box 130..230, > 230) and "too small" (< 10); then the
+ * worst case of fis_eval_q(). */
+static const int8_t bench_x[BENCH_N_POINTS] = {0, 28, -28, 100, -100, 10, -60, 127, -128, BENCH_WORST_X};
+static const uint8_t bench_box[BENCH_N_POINTS] = {60, 60, 60, 40, 100, 150, 240, 5, 255, BENCH_WORST_BOX};
 
 /* Markers: never inlined (SDCC does not inline without `inline`), empty. */
 void bench_begin(void)

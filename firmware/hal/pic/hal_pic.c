@@ -26,7 +26,8 @@ typedef char pic_check_fis_ram[(FW_RAM_FIS_FIRST == PIC_RAM_END)
  * computed in W or a scratch byte and stored once, never "x++; x &= mask",
  * which would let the other side read an out-of-range index in between); one slot stays empty
  * to tell full from empty. Sizes are powers of two (index & mask) and small
- * because the 16F877A budget is 128 bytes of RAM:
+ * because they sit in bank 0 of the 16F877A (80 bytes for every fixed-address
+ * global, src/fw_ram.h):
  *  - RX 8: 7 bytes = 7.3 ms of line time at 9600 baud before a byte is lost,
  *    several times the longest main-loop pass (one fuzzy frame update,
  *    2,535 cycles = 0.5 ms measured on the 16F877A, plus hal_uart_tx()

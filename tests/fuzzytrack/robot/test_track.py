@@ -73,6 +73,7 @@ def test_track_whole_video_against_virtual_robot(
     summary = json.loads(out.strip().splitlines()[-1])
     run = read_runlog(log)
     assert run.header.mode == mode and run.header.frame_width == 640 and run.header.frame_height == 480
+    assert str(run.header.extra["robot"]).startswith("fuzzytrack-host, protocol 2, tables ")
     assert [r.frame_index for r in run.records] == list(range(VIDEO_FRAMES))
     # A reply normally arrives within its own frame (the emulated 9600-baud line takes 10-17 ms
     # of the 33 ms wait); on a loaded machine some come after the frame's wait and are matched
