@@ -512,10 +512,22 @@ def evaluate(
 
 
 def controllers_from_names(names: Sequence[str], *, rules: str | None = None) -> dict[str, ControllerFactory]:
-    """Factories for controller names (``rules`` applies to the fuzzy ones); labels are the names."""
+    """Factories for controller names (``rules`` applies to the ``fuzzy*`` ones); labels are the names.
+
+    A name may carry its own file and label, ``[LABEL=]NAME[@FILE]``: e.g.
+    ``fuzzy-tuned=fuzzy@tuned/tuned.fis`` or ``linear@lin/tuned.json`` (label ``linear``),
+    so that one experiment compares controllers built from different files.
+    """
     out: dict[str, ControllerFactory] = {}
-    for n in names:
-        if n in out:
-            raise ValueError(f"controller {n!r} given twice")
-        out[n] = ControllerFactory(n, rules if n != "crisp" else None)
+    for text in names:
+        label, sep, rest = text.partition("=")
+        if not sep:
+            label, rest = "", text
+        n, at, own = rest.partition("@")
+        if at and not own:
+            raise ValueError(f"controller {text!r}: nothing after '@' (expected NAME@FILE)")
+        label = label or n
+        if label in out:
+            raise ValueError(f"controller {label!r} given twice")
+        out[label] = ControllerFactory(n, own if at else (rules if n.startswith("fuzzy") else None))
     return out

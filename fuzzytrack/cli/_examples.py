@@ -40,6 +40,9 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
         "fuzzytrack experiment run fuzzytrack/sim/data/experiment.toml --out exp --split test --seeds 20",
     ),
     "experiment report": ("fuzzytrack experiment report exp",),
+    "tune": (
+        "fuzzytrack tune fuzzy/data/ball_follow.fis --spec default --out tuned --budget 100 --symmetric",
+    ),
     "experiment fit-dropout": (
         "fuzzytrack experiment fit-dropout track-video.jsonl --ball-free shared-video",
     ),

@@ -37,7 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
         metavar="NAME",
         action="append",
         default=[],
-        help="controller; repeatable (default: the spec's)",
+        help="controller, [LABEL=]NAME[@FILE] (FILE: its rule or parameter file); repeatable "
+        "(default: the spec's)",
     )
     r.add_argument("--rules", metavar="FILE", help="rule file for the fuzzy controllers")
     r.add_argument(
@@ -139,7 +140,7 @@ def _run(args: argparse.Namespace) -> int:
     tmp = out / ".experiment.json.tmp"
     tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
     tmp.replace(out / "experiment.json")
-    rep = build_report(res.rows, out, meta=meta, controllers=names)
+    rep = build_report(res.rows, out, meta=meta, controllers=list(controllers))
     wall = time.perf_counter() - t0
     print(
         f"{len(res.rows)} runs ({res.reused_chunks} of {res.chunks} chunks reused), "

@@ -9,6 +9,11 @@ decide, compare, demo) and the benchmarks build controllers through
 * ``fuzzy``: the fuzzy inference system (:class:`fuzzy.fuzzycontroller.FuzzyController`);
 * ``fuzzy-fixed``: the codegen fixed-point model of the PIC tables
   (:class:`codegen.controller.FixedPointController`);
+* ``crisp-tuned``: the paper's crisp thresholds with tuned letter rates, from a parameter
+  file (:mod:`fuzzytrack.robot.params`; ``--rules FILE``, e.g. ``fuzzytrack tune crisp``'s
+  ``tuned.json``; the shipped rates without one);
+* ``linear``: saturated proportional steering and speed (:class:`fuzzy.linear.LinearController`),
+  gains from a parameter file (``fuzzytrack tune linear``'s ``tuned.json``; defaults without one);
 * ``fuzzy-skfuzzy``: the fuzzy controller evaluated by scikit-fuzzy's own ``compute()``
   (``FuzzyController(engine="skfuzzy")``; slow, a cross-check), what ``--engine skfuzzy``
   makes of ``fuzzy`` (:func:`with_engine`).
@@ -165,6 +170,18 @@ def _fuzzy_fixed(rules: str | Path | None) -> Controller:
     return FixedPointController.from_rules(rules)
 
 
+def _crisp_tuned(rules: str | Path | None) -> Controller:
+    from fuzzytrack.robot.params import load_crisp_tuned
+
+    return load_crisp_tuned(rules)
+
+
+def _linear(rules: str | Path | None) -> Controller:
+    from fuzzytrack.robot.params import load_linear
+
+    return load_linear(rules)
+
+
 register_controller("crisp", _crisp, uses_rules=False, summary="the paper's crisp thresholds")
 register_controller("fuzzy", _fuzzy, uses_rules=True, summary="the fuzzy inference system")
 register_controller(
@@ -176,6 +193,19 @@ register_controller(
     uses_rules=True,
     summary="the fuzzy inference system evaluated by scikit-fuzzy (slow; a cross-check)",
 )
+register_controller(
+    "crisp-tuned",
+    _crisp_tuned,
+    uses_rules=True,
+    summary="the paper's crisp thresholds with tuned letter rates (--rules: a tune crisp tuned.json)",
+)
+register_controller(
+    "linear",
+    _linear,
+    uses_rules=True,
+    summary="saturated proportional steering and speed (--rules: a tune linear tuned.json)",
+)
 
-#: The built-in names (``--controller`` choices): ``("crisp", "fuzzy", "fuzzy-fixed", "fuzzy-skfuzzy")``.
+#: The built-in names (``--controller`` choices): ``("crisp", "fuzzy", "fuzzy-fixed",
+#: "fuzzy-skfuzzy", "crisp-tuned", "linear")``.
 CONTROLLER_NAMES: tuple[str, ...] = controller_names()

@@ -13,6 +13,7 @@ from codegen.controller import FixedPointController
 from codegen.source import default_rules_file
 from fuzzy.crisp import CrispController
 from fuzzy.fuzzycontroller import FuzzyController
+from fuzzy.linear import LinearController
 from fuzzytrack.cli import main
 from fuzzytrack.robot import controllers as reg
 from fuzzytrack.robot.controllers import (
@@ -24,13 +25,15 @@ from fuzzytrack.robot.controllers import (
 
 
 def test_builtin_names_and_classes() -> None:
-    """crisp, fuzzy, fuzzy-fixed (the codegen model) and fuzzy-skfuzzy all come from the one registry."""
-    assert CONTROLLER_NAMES == ("crisp", "fuzzy", "fuzzy-fixed", "fuzzy-skfuzzy")
+    """crisp, fuzzy, fuzzy-fixed (codegen), fuzzy-skfuzzy and the baselines come from the one registry."""
+    assert CONTROLLER_NAMES == ("crisp", "fuzzy", "fuzzy-fixed", "fuzzy-skfuzzy", "crisp-tuned", "linear")
     classes = {
         "crisp": CrispController,
         "fuzzy": FuzzyController,
         "fuzzy-fixed": FixedPointController,
         "fuzzy-skfuzzy": FuzzyController,
+        "crisp-tuned": CrispController,
+        "linear": LinearController,
     }
     for name in CONTROLLER_NAMES:
         ctl = make_controller(name)
@@ -40,9 +43,10 @@ def test_builtin_names_and_classes() -> None:
 def test_unknown_name_lists_every_registered_one() -> None:
     with pytest.raises(
         ValueError,
-        match="unknown controller 'linear'; expected one of crisp, fuzzy, fuzzy-fixed, fuzzy-skfuzzy",
+        match="unknown controller 'pid'; expected one of crisp, fuzzy, fuzzy-fixed, fuzzy-skfuzzy, "
+        "crisp-tuned, linear",
     ):
-        make_controller("linear")
+        make_controller("pid")
 
 
 def test_rules_reach_only_controllers_built_from_rules(tmp_path: Path) -> None:

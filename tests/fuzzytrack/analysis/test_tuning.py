@@ -1,0 +1,234 @@
+"""fuzzytrack.analysis.tuning and ``fuzzytrack tune``: spaces, constraints, a tiny run, bad options."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fuzzy.io import default_rules_path, load
+from fuzzy.io_fis import read_fis
+from fuzzytrack.analysis.tuning import (
+    CrispSpace,
+    FuzzySpace,
+    LinearSpace,
+    ObjectiveWeights,
+    objective,
+    read_provenance,
+)
+from fuzzytrack.cli import main
+from tests.tolerances import FUZZY_EXACT_TOL
+
+SYSTEM = load(default_rules_path())
+
+OPTIONS = [
+    {},
+    {"symmetric": True},
+    {"grid_aligned": True},
+    {"weights": True},
+    {"symmetric": True, "grid_aligned": True, "weights": True},
+]
+
+TOY_SPEC = """
+[experiment]
+duration_s = 6
+dropout = "iid"
+controllers = ["crisp"]
+
+[dropout.iid]
+prob = 0.0
+
+[splits]
+{splits}
+
+[[family]]
+name = "near"
+motion = "static"
+range_m = {{dist = "uniform", low = 0.6, high = 1.2}}
+bearing_deg = {{dist = "uniform", low = -25, high = 25}}
+"""
+SPLITS = "train = [0, 100]\nvalidation = [100, 200]\ntest = [200, 300]"
+
+
+def _spec(tmp_path: Path, splits: str = SPLITS) -> Path:
+    p = tmp_path / "toy.toml"
+    p.write_text(TOY_SPEC.format(splits=splits), encoding="utf-8")
+    return p
+
+
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: "+".join(o) or "plain")
+def test_encoding_round_trips_the_shipped_rule_base(options: dict[str, bool]) -> None:
+    """encode, decode: the same system (its vertices lie on the 17x17 grid, so alignment keeps them)."""
+    space = FuzzySpace(SYSTEM, **options)
+    x = space.encode()
+    assert x.shape == (space.size,) and np.all((x >= 0) & (x <= 1))
+    assert space.decode(x) == SYSTEM
+
+
+def test_baseline_spaces_round_trip() -> None:
+    """The crisp and linear spaces start from the shipped rates and the default gains."""
+    crisp = CrispSpace().factory(CrispSpace().encode())()
+    from fuzzy.decision import CommandRates
+    from fuzzy.linear import LinearGains
+
+    assert crisp.rates == CommandRates() and crisp.name == "crisp-tuned"  # type: ignore[attr-defined]
+    assert LinearSpace().params(LinearSpace().encode()) == LinearGains().as_dict()
+
+
+def _knot_values(var: object) -> list[float]:
+    lo, hi = var.range  # type: ignore[attr-defined]
+    return sorted({v for t in var.terms for v in t.params if lo < v < hi})  # type: ignore[attr-defined]
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data(), which=st.sampled_from(range(len(OPTIONS))))
+def test_any_vector_gives_a_valid_rule_base(data: st.DataObject, which: int) -> None:
+    """Ordered vertices, covering sets (still summing to 1), symmetry, grid nodes: for any proposal."""
+    options = OPTIONS[which]
+    space = FuzzySpace(SYSTEM, **options)
+    x = np.array(data.draw(st.lists(st.floats(-0.5, 1.5), min_size=space.size, max_size=space.size)))
+    system = space.decode(x)
+    for var in (*system.inputs, *system.outputs):
+        for t in var.terms:
+            assert list(t.params) == sorted(t.params), (var.name, t)
+    for var in system.inputs:
+        lo, hi = var.range
+        u = np.linspace(lo, hi, 2001)
+        total = sum(t.membership(u) for t in var.terms)
+        np.testing.assert_allclose(total, 1.0, atol=FUZZY_EXACT_TOL)
+    if options.get("symmetric"):
+        xs = _knot_values(system.inputs[0])
+        np.testing.assert_allclose(xs, [-v for v in reversed(xs)], atol=FUZZY_EXACT_TOL)
+        assert system.outputs[0].terms == system.outputs[1].terms
+        w = {
+            (r.antecedent.operands[0].term, r.antecedent.operands[1].term): r.weight
+            for r in system.blocks[0].rules
+        }  # type: ignore[union-attr]
+        names = [t.name for t in system.inputs[0].terms]
+        for (xt, bt), weight in w.items():
+            assert w[(names[len(names) - 1 - names.index(xt)], bt)] == weight
+    if options.get("grid_aligned"):
+        # The 17x17 grid's nodes: every 16 codes, 2.5 px per code in x_offset_px, 1 px in box_size_px.
+        assert all(v % 40 == 0 for v in _knot_values(system.inputs[0]))
+        assert all(v % 16 == 0 for v in _knot_values(system.inputs[1]))
+    for r in system.blocks[0].rules:
+        assert 0.0 <= r.weight <= 1.0
+
+
+def test_objective_is_the_documented_weighted_sum() -> None:
+    rows = [
+        {"family": "f", "success": True, "time_to_success_s": 5.0, "rms_bearing_deg": 3.0,
+         "rate_tv_per_s": 2.0, "approach_contact": False},
+        {"family": "f", "success": False, "time_to_success_s": float("nan"), "rms_bearing_deg": 30.0,
+         "rate_tv_per_s": 0.0, "approach_contact": True},
+    ]  # fmt: skip
+    first = 0.5 * 5 / 10 + 0.5 * 3 / 30 + 0.05 * 2
+    second = 1.0 + 0.5 * 1 + 0.5 * 1 + 2.0
+    assert objective(rows, {"f": 10.0}, ObjectiveWeights()) == pytest.approx((first + second) / 2)
+
+
+def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(tmp_path: Path) -> None:
+    """On a toy family, CMA-ES beats the start on train; tuned.fis reads back with its provenance."""
+    out = tmp_path / "run"
+    code = main(
+        [
+            "tune", str(default_rules_path()), "--spec", str(_spec(tmp_path)), "--out", str(out),
+            "--budget", "11", "--popsize", "5", "--train-seeds", "2", "--validation-seeds", "2",
+            "--sigma0", "0.2", "--fit", "sample", "--workers", "1", "--quiet", "--symmetric",
+        ]
+    )  # fmt: skip
+    assert code == 0
+    with (out / "history.csv").open() as fh:
+        hist = list(csv.DictReader(fh))
+    assert [int(h["evaluations"]) for h in hist] == [1, 6, 11]
+    assert float(hist[-1]["best_train"]) < float(hist[0]["best_train"])
+    system = read_fis(out / "tuned.fis")
+    assert [v.name for v in system.inputs] == ["x_offset_px", "box_size_px"]
+    prov = read_provenance(out / "tuned.fis")
+    assert prov["optimiser"].startswith("CMA-ES (cma ")
+    assert "toy.toml" in prov["spec"] and "through=fuzzy-fixed" in prov["settings"]
+    assert prov["train objective"].startswith("start ") and "validation objective" in prov
+    assert (out / "convergence.png").stat().st_size > 0
+    # The tuned rule base is what a controller built from the file runs.
+    from fuzzytrack.robot.controllers import make_controller
+
+    assert make_controller("fuzzy", rules=out / "tuned.fis").decide(100.0, 50.0, True).left_rate > 0
+    # A second run into the same folder is refused, nothing overwritten.
+    before = (out / "tuned.fis").read_bytes()
+    assert main(["tune", "crisp", "--spec", str(_spec(tmp_path)), "--out", str(out), "--budget", "1"]) == 1
+    assert (out / "tuned.fis").read_bytes() == before
+
+
+def test_tiny_linear_run_writes_parameters_the_registry_loads(tmp_path: Path) -> None:
+    out = tmp_path / "lin"
+    argv = ["tune", "linear", "--spec", str(_spec(tmp_path)), "--out", str(out), "--budget", "5",
+            "--popsize", "4", "--train-seeds", "1", "--validation-seeds", "1",
+            "--workers", "1", "--quiet"]  # fmt: skip
+    assert main(argv) == 0
+    data = json.loads((out / "tuned.json").read_text())
+    assert data["controller"] == "linear" and "objective" in data["provenance"]
+    from fuzzytrack.robot.controllers import make_controller
+
+    ctl = make_controller("linear", rules=out / "tuned.json")
+    assert ctl.gains.as_dict() == pytest.approx(data["gains"])  # type: ignore[attr-defined]
+
+
+ONE_INPUT = """[System]
+Name='one'
+Type='mamdani'
+NumInputs=1
+NumOutputs=1
+NumRules=1
+AndMethod='min'
+OrMethod='max'
+ImpMethod='min'
+AggMethod='max'
+DefuzzMethod='centroid'
+
+[Input1]
+Name='x_offset_px'
+Range=[-320 320]
+NumMFs=1
+MF1='any':'trimf',[-320 0 320]
+
+[Output1]
+Name='left_rate'
+Range=[-1 1]
+NumMFs=1
+MF1='z':'trimf',[-1 0 1]
+
+[Rules]
+1, 1 (1) : 1
+"""
+
+
+def test_bad_options_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = str(_spec(tmp_path))
+    assert _exit(["tune", "crisp", "--spec", spec, "--out", str(tmp_path / "a"), "--budget", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--budget" in err and "must be > 0" in err
+    no_val = (
+        _spec(tmp_path / "x", "train = [0, 100]\ntest = [200, 300]")
+        if (tmp_path / "x").mkdir() is None
+        else None
+    )
+    assert main(["tune", "crisp", "--spec", str(no_val), "--out", str(tmp_path / "b"), "--budget", "3"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "validation" in err and "toy.toml" in err
+    rules = tmp_path / "one.fis"
+    rules.write_text(ONE_INPUT, encoding="utf-8")
+    assert main(["tune", str(rules), "--spec", spec, "--out", str(tmp_path / "c"), "--budget", "3"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "exactly two inputs" in err and "one.fis" in err
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+def _exit(argv: list[str]) -> int:
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    return int(exc.value.code or 0)
