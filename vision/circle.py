@@ -70,6 +70,15 @@ class CircleCandidate:
         Standard deviation of the chromaticity ``((G - R), (G - B)) / (R + G + B + 1)``
         over every pixel within 0.8 radii of the centre, ``sqrt(var_1 + var_2)``: small
         for a ball's uniform felt, large where the disk holds bits of other things.
+    texture : float
+        Mean absolute 4-neighbour Laplacian of the brightness ``S = R + G + B`` over the
+        same disk, over ``mean(S) + 3`` (the Laplacian of ``(R + G + B) / 3`` over its
+        mean plus one): fine detail relative to the light.  Felt in a lit photo sits in
+        a window (0.012..0.15, 5th..95th percentile over the shared photos' balls); a
+        flat cap, paint or a solid print is below it, a halftone print, grass, foliage or
+        a dim patch dominated by sensor noise above it.
+    value : float
+        Brightness of the ball's mean colour: its largest channel over 255.
     washed : bool
         Found by the washed-out search (:func:`washed_out_candidates`).
     log_odds : float
@@ -94,6 +103,8 @@ class CircleCandidate:
     emphasis: float
     roundness: float
     colour_spread: float = 0.0
+    texture: float = 0.0
+    value: float = 0.0
     washed: bool = False
     log_odds: float = -math.inf
     passed: bool = field(default=False)
@@ -115,6 +126,8 @@ class CircleCandidate:
             radius_px=self.radius_px * pixel_scale,
             washed=self.washed,
             colour_spread=self.colour_spread,
+            texture=self.texture,
+            value=self.value,
         )
 
     @property
@@ -173,25 +186,35 @@ _LEAST_COVER = 0.3
 _CHROMA = np.array([[0.0, 1.0, -1.0], [-1.0, 1.0, 0.0], [1.0, 1.0, 1.0]], dtype=np.float32)
 
 
-def _colour_spread(image: U8, cx: float, cy: float, r: float) -> float:
-    """Colour spread over the disk of ``0.8 r`` (see :class:`CircleCandidate`), ``image`` coordinates.
+#: Colour spread and texture of a disk with no pixel in the image: values no ball has.
+_NO_DISK = (0.5, 1.0)
 
-    The disk is clipped to the image; one with no pixel in it gives 0.5 (a spread no
-    ball has).
+
+def _disk_detail(image: U8, cx: float, cy: float, r: float) -> tuple[float, float]:
+    """Colour spread and texture over the disk of ``0.8 r`` (see :class:`CircleCandidate`).
+
+    ``image`` coordinates; the disk is clipped to the image.  The window reaches one
+    pixel past the disk so that every disk pixel's Laplacian sees its four neighbours.
     """
     h, w = image.shape[:2]
     ri = 0.8 * r
-    x0, y0 = max(0, math.floor(cx - ri)), max(0, math.floor(cy - ri))
-    x1, y1 = min(w, math.ceil(cx + ri) + 1), min(h, math.ceil(cy + ri) + 1)
+    x0, y0 = max(0, math.floor(cx - ri) - 1), max(0, math.floor(cy - ri) - 1)
+    x1, y1 = min(w, math.ceil(cx + ri) + 2), min(h, math.ceil(cy + ri) + 2)
     if x1 <= x0 or y1 <= y0:
-        return 0.5
+        return _NO_DISK
     disk = disk_pixels(squared_distance_grid((y1 - y0, x1 - x0), cx - x0, cy - y0), ri)
     if cv2.countNonZero(disk) == 0:
-        return 0.5
+        return _NO_DISK
     planes = cv2.transform(image[y0:y1, x0:x1].astype(np.float32), _CHROMA)
+    total = planes[:, :, 2]
     chroma = planes[:, :, :2] / (planes[:, :, 2:3] + 1.0)
     _, std = cv2.meanStdDev(chroma, mask=disk)
-    return math.sqrt(float(std[0, 0]) ** 2 + float(std[1, 0]) ** 2)
+    spread = math.sqrt(float(std[0, 0]) ** 2 + float(std[1, 0]) ** 2)
+    # ksize=1: the 4-neighbour kernel [[0, 1, 0], [1, -4, 1], [0, 1, 0]].
+    lap = cv2.Laplacian(total, cv2.CV_32F, ksize=1)
+    detail = cv2.mean(cv2.absdiff(lap, 0.0), mask=disk)[0]
+    texture = detail / (cv2.mean(total, mask=disk)[0] + 3.0)
+    return spread, float(texture)
 
 
 def circle_check(
@@ -315,12 +338,13 @@ def circle_check(
         total = bgr[0] + bgr[1] + bgr[2] + 1.0
         green_red = (bgr[1] - bgr[2]) / total
         emphasis = max(0.0, (2.0 * bgr[1] - bgr[2] - bgr[0]) / total)
-        spread = 0.0
+        value = max(bgr) / 255.0
+        spread = texture = 0.0
         log_odds = -math.inf
         if min_r <= r <= max_r and visible >= 0.5:
-            # Inside the circle check's gates: the disk's own colour spread, then the ball
-            # model weighs every measure (outside them a candidate is never passed).
-            spread = _colour_spread(image, cx + wx0, cy + wy0, r)
+            # Inside the circle check's gates: the disk's own colour spread and texture, then
+            # the ball model weighs every measure (outside them a candidate is never passed).
+            spread, texture = _disk_detail(image, cx + wx0, cy + wy0, r)
             log_odds = model.log_odds(
                 feature_vector(
                     fill=fill,
@@ -332,6 +356,8 @@ def circle_check(
                     radius_px=r * params.pixel_scale,
                     washed=washed,
                     colour_spread=spread,
+                    texture=texture,
+                    value=value,
                 )
             )
         return CircleCandidate(
@@ -350,6 +376,8 @@ def circle_check(
             emphasis=emphasis,
             roundness=roundness,
             colour_spread=spread,
+            texture=texture,
+            value=value,
             washed=washed,
             log_odds=log_odds,
             passed=log_odds >= threshold,

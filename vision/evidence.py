@@ -67,7 +67,32 @@ FEATURES: tuple[str, ...] = (
     "washed",
     "log_colour_spread",
     "log_colour_spread_sq",
+    "log_texture",
+    "log_value",
 )
+
+#: Features with a *ball range*: a candidate beyond the range every training ball lay in
+#: loses :data:`LIMIT_SLOPE` log-odds per unit of the feature (a factor of e in colour
+#: spread, texture or brightness) outside it, whatever the weighed evidence says.  The
+#: weights learn only what the training candidates show; these limits say that a colour
+#: flatter than any ball's (a plastic cap, a can's printed label), a surface finer or
+#: coarser than any felt seen (a halftone print, sensor noise) or a patch darker than
+#: any ball seen (a dim patch in a dark scene) is not a ball, however round and well
+#: filled.  They veto; they do not move the detection threshold
+#: (:func:`vision.training.fit_ball_model`).
+LIMITED: tuple[str, ...] = ("log_colour_spread", "log_texture", "log_value")
+
+#: Features that enter only through their ball range, with no fitted weight: brightness
+#: depends on the exposure (the shared video's ball is dark against white cabinets), so
+#: it is not evidence in itself, only its extreme is; texture as a weighed feature took
+#: the colour spread's weight and let a ball-coloured cross on a flat background pass
+#: (``tests/vision/test_circle.py``), as a limit it only vetoes.
+UNWEIGHTED: tuple[str, ...] = ("log_texture", "log_value")
+
+#: Log-odds lost per unit of a :data:`LIMITED` feature beyond the training balls' range:
+#: 10 % outside costs about 1.9, a factor of 1.3 about 5 (more than the evidence of a
+#: well-filled round disk), so the limit acts as a soft gate.
+LIMIT_SLOPE = 20.0
 
 #: Fractions are floored here before their logarithm (a fraction of 0 is no evidence, not -inf).
 _FLOOR = 0.02
@@ -75,6 +100,10 @@ _FLOOR = 0.02
 _LOG_CUT_RADIUS = math.log(65.0)
 #: Floor of the colour spread before its logarithm (chromaticity units).
 _SPREAD_FLOOR = 1e-3
+#: Floor of the texture before its logarithm (a flat 8-bit colour has 0).
+_TEXTURE_FLOOR = 1e-3
+#: Floor of the brightness before its logarithm (one grey level).
+_VALUE_FLOOR = 1.0 / 255.0
 
 
 class BallModelError(ValueError):
@@ -92,6 +121,8 @@ def feature_vector(
     radius_px: float,
     washed: bool,
     colour_spread: float,
+    texture: float,
+    value: float,
 ) -> F64:
     """The :data:`FEATURES` of one candidate (see :class:`vision.circle.CircleCandidate`).
 
@@ -120,13 +151,22 @@ def feature_vector(
         Standard deviation of the chromaticity over the inner disk (logarithm and its
         square: felt has some texture, a flat colour is paint or print, and a disk that
         is mostly background spreads widely).
+    texture : float, keyword-only
+        Brightness detail over the inner disk relative to its brightness (logarithm:
+        felt has a window of fine texture; a flat cap or a solid print has less, a
+        halftone print or a dim patch of sensor noise more).  Used only through its
+        ball range (:data:`UNWEIGHTED`).
+    value : float, keyword-only
+        Brightness of the mean colour, its largest channel over 255 (logarithm; used
+        only through its ball range).
 
     Returns
     -------
-    ndarray, shape (12,), float64
+    ndarray, shape (14,), float64
     """
     lr = math.log(max(radius_px, 1.0))
     ls = math.log(max(colour_spread, _SPREAD_FLOOR))
+    lt = math.log(max(texture, _TEXTURE_FLOOR))
     return np.array(
         [
             math.log(max(fill, _FLOOR)),
@@ -141,6 +181,8 @@ def feature_vector(
             1.0 if washed else 0.0,
             ls,
             ls * ls,
+            lt,
+            math.log(max(value, _VALUE_FLOOR)),
         ],
         dtype=np.float64,
     )
@@ -211,6 +253,9 @@ class BallModel:
         Intercept, then one weight per standardised feature.
     min_log_odds : float
         Least log-odds of a detection.
+    ball_low, ball_high : ndarray, shape (K,)
+        Range of each :data:`LIMITED` feature over the training balls (``-inf``, ``inf``
+        for the others); beyond it a candidate loses :data:`LIMIT_SLOPE` log-odds per unit.
     provenance : dict
         What it was fitted on and how (labels file and its sha256, counts, penalty,
         false-positive budget, the command).
@@ -223,13 +268,15 @@ class BallModel:
     high: F64
     weights: F64
     min_log_odds: float
+    ball_low: F64
+    ball_high: F64
     provenance: Mapping[str, Any]
 
     def __post_init__(self) -> None:
         k = len(self.features)
         if self.features != FEATURES:
             raise BallModelError(f"BallModel: features must be {list(FEATURES)}, got {list(self.features)}")
-        for name in ("mean", "scale", "low", "high"):
+        for name in ("mean", "scale", "low", "high", "ball_low", "ball_high"):
             if getattr(self, name).shape != (k,):
                 raise BallModelError(
                     f"BallModel: {name} must have {k} values, got {getattr(self, name).shape}"
@@ -241,13 +288,17 @@ class BallModel:
 
     def log_odds(self, x: F64) -> float:
         """Log-odds that a candidate with features ``x`` (shape (K,)) is a ball."""
-        z = (np.clip(x, self.low, self.high) - self.mean) / self.scale
-        return float(self.weights[0] + z @ self.weights[1:])
+        return float(self.log_odds_many(x.reshape(1, -1))[0])
 
     def log_odds_many(self, x: F64) -> F64:
-        """Log-odds of many candidates, ``x`` shape (N, K) -> (N,)."""
+        """Log-odds of many candidates, ``x`` shape (N, K) -> (N,).
+
+        The weighed evidence of the features clipped to their training range, minus
+        :data:`LIMIT_SLOPE` per unit a :data:`LIMITED` feature lies beyond the balls' range.
+        """
         z = (np.clip(x, self.low, self.high) - self.mean) / self.scale
-        out: F64 = self.weights[0] + z @ self.weights[1:]
+        beyond = np.maximum(x - self.ball_high, 0.0) + np.maximum(self.ball_low - x, 0.0)
+        out: F64 = self.weights[0] + z @ self.weights[1:] - LIMIT_SLOPE * beyond.sum(axis=1)
         return out
 
     def with_threshold(self, min_log_odds: float) -> BallModel:
@@ -260,6 +311,8 @@ class BallModel:
             self.high,
             self.weights,
             min_log_odds,
+            self.ball_low,
+            self.ball_high,
             self.provenance,
         )
 
@@ -274,6 +327,11 @@ class BallModel:
             "high": self.high.tolist(),
             "weights": self.weights.tolist(),
             "min_log_odds": self.min_log_odds,
+            "ball_range": {
+                name: [float(self.ball_low[k]), float(self.ball_high[k])]
+                for k, name in enumerate(self.features)
+                if name in LIMITED
+            },
             "provenance": dict(self.provenance),
         }
 
@@ -305,6 +363,22 @@ class BallModel:
         thr = data.get("min_log_odds")
         if not isinstance(thr, (int, float)) or not math.isfinite(thr):
             raise BallModelError(f"{source}: field 'min_log_odds' must be a finite number, got {thr!r}")
+        ball_low, ball_high = np.full(k, -np.inf), np.full(k, np.inf)
+        ranges = data.get("ball_range")
+        if not isinstance(ranges, Mapping) or set(ranges) != set(LIMITED):
+            raise BallModelError(
+                f"{source}: field 'ball_range' must map {list(LIMITED)} to [low, high], got {ranges!r}"
+            )
+        for name in LIMITED:
+            pair = ranges[name]
+            if (
+                not isinstance(pair, Sequence)
+                or len(pair) != 2
+                or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in pair)
+                or pair[0] > pair[1]
+            ):
+                raise BallModelError(f"{source}: field 'ball_range.{name}' must be [low, high], got {pair!r}")
+            ball_low[FEATURES.index(name)], ball_high[FEATURES.index(name)] = pair
         prov = data.get("provenance", {})
         if not isinstance(prov, Mapping):
             raise BallModelError(f"{source}: field 'provenance' must be an object")
@@ -317,6 +391,8 @@ class BallModel:
                 vec("high", k),
                 vec("weights", k + 1),
                 float(thr),
+                ball_low,
+                ball_high,
                 dict(prov),
             )
         except BallModelError as exc:

@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from vision.box import grown_box
 from vision.circle import CircleCandidate
-from vision.evidence import FEATURES, BallModel, fit_logistic
+from vision.evidence import FEATURES, LIMITED, UNWEIGHTED, BallModel, fit_logistic
 from vision.labels import (
     LabelSet,
     box_iou,
@@ -70,6 +70,8 @@ def neutral_model() -> BallModel:
         np.full(k, np.inf),
         np.zeros(k + 1),
         0.0,
+        np.full(k, -np.inf),
+        np.full(k, np.inf),
         {"about": "neutral: every candidate has log-odds 0"},
     )
 
@@ -317,11 +319,27 @@ def fit_ball_model(
     mean = x.mean(axis=0)
     scale = x.std(axis=0)
     scale[scale <= 1e-12] = 1.0  # a constant feature carries no evidence
-    weights = fit_logistic((x - mean) / scale, y, l2=l2)
-    model = BallModel(FEATURES, mean, scale, x.min(axis=0), x.max(axis=0), weights, 0.0, {})
+    weighed = np.array([f not in UNWEIGHTED for f in FEATURES])
+    weights = np.zeros(len(FEATURES) + 1)
+    weights[np.r_[True, weighed]] = fit_logistic(((x - mean) / scale)[:, weighed], y, l2=l2)
+    # The ball range of the limited features: where the training balls lay.
+    limited = np.array([f in LIMITED for f in FEATURES])
+    ball_low = np.where(limited, x[y].min(axis=0), -np.inf)
+    ball_high = np.where(limited, x[y].max(axis=0), np.inf)
+    # The threshold is chosen on the weighed evidence alone: the ball-range limits veto
+    # kinds of candidate the training balls never showed; chosen after the veto, the
+    # threshold would spend the false positives it removed on weaker candidates.
+    unlimited = np.full(len(FEATURES), np.inf)
+    low, high = x.min(axis=0), x.max(axis=0)
+    model = BallModel(FEATURES, mean, scale, low, high, weights, 0.0, -unlimited, unlimited, {})
     choice = choose_threshold(
         *photo_outcomes(table, model.log_odds_many(table.features), rows_photos), max_false_positives
     )
+    t = choice.min_log_odds
+    vetted = BallModel(FEATURES, mean, scale, model.low, model.high, weights, t, ball_low, ball_high, {})
+    best, hit, crop = photo_outcomes(table, vetted.log_odds_many(table.features), rows_photos)
+    negs = crop[~np.isnan(crop)]
+    train = ThresholdChoice(t, int(np.sum(hit & (best >= t))), len(best), int(np.sum(negs >= t)), len(negs))
     provenance: dict[str, Any] = {
         "about": (
             "logistic model of 'this circle candidate is a tennis ball' (vision.evidence); "
@@ -336,7 +354,18 @@ def fit_ball_model(
         "ball_candidates": int(y.sum()),
         "l2": l2,
         "max_false_positives": max_false_positives,
-        "training_recall_iou50": choice.recall,
-        "training_false_positive_rate": choice.false_positive_rate,
+        "training_recall_iou50": train.recall,
+        "training_false_positive_rate": train.false_positive_rate,
     }
-    return BallModel(FEATURES, mean, scale, model.low, model.high, weights, choice.min_log_odds, provenance)
+    return BallModel(
+        FEATURES,
+        mean,
+        scale,
+        model.low,
+        model.high,
+        weights,
+        t,
+        ball_low,
+        ball_high,
+        provenance,
+    )

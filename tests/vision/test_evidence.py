@@ -11,11 +11,20 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.vision.scenes import TENNIS_BGR, clutter, draw_ball
+from tests.vision.scenes import TENNIS_BGR, clutter, dim_scene, draw_ball, halftone_print
 from vision import FastDetector, PaperDetector
 from vision.crossval import cross_validate, cross_validate_ball_model
 from vision.evaluate import evaluate_photos
-from vision.evidence import FEATURES, BallModel, BallModelError, default_ball_model, fit_logistic
+from vision.evidence import (
+    FEATURES,
+    LIMIT_SLOPE,
+    LIMITED,
+    UNWEIGHTED,
+    BallModel,
+    BallModelError,
+    default_ball_model,
+    fit_logistic,
+)
 from vision.training import choose_threshold, collect_candidates, fit_ball_model, photo_outcomes
 
 
@@ -48,21 +57,114 @@ def test_fit_logistic_bad_input() -> None:
         fit_logistic(np.zeros(3), np.ones(3, dtype=bool))
 
 
+def _inside_ball_range(m: BallModel) -> np.ndarray:
+    """The middle of each limited feature's ball range (0 for the others)."""
+    limited = np.array([f in LIMITED for f in FEATURES])
+    lo, hi = np.where(limited, m.ball_low, 0.0), np.where(limited, m.ball_high, 0.0)
+    out: np.ndarray = 0.5 * (lo + hi)
+    return out
+
+
 def test_model_round_trip_and_clipping(tmp_path: Path) -> None:
     m = default_ball_model()
     path = tmp_path / "m.json"
     m.save(path)
     back = BallModel.load(path)
     assert back.features == FEATURES and back.min_log_odds == m.min_log_odds
-    for name in ("mean", "scale", "low", "high", "weights"):
+    for name in ("mean", "scale", "low", "high", "weights", "ball_low", "ball_high"):
         assert np.array_equal(getattr(back, name), getattr(m, name))
-    # Inputs beyond the training range score as at its bound: no extrapolation.
-    far = m.high + 100.0
-    assert m.log_odds(far) == pytest.approx(m.log_odds(m.high))
-    assert m.log_odds_many(np.vstack([far, m.low - 5.0])) == pytest.approx(
-        [m.log_odds(m.high), m.log_odds(m.low)]
+    # Inputs beyond the training range score as at its bound: no extrapolation (the
+    # limited features held inside the balls' range, see the next test).
+    limited = np.array([f in LIMITED for f in FEATURES])
+    inside = _inside_ball_range(m)
+    high = np.where(limited, inside, m.high)
+    low = np.where(limited, inside, m.low)
+    far = np.where(limited, inside, m.high + 100.0)
+    assert m.log_odds(far) == pytest.approx(m.log_odds(high))
+    assert m.log_odds_many(np.vstack([far, np.where(limited, inside, m.low - 5.0)])) == pytest.approx(
+        [m.log_odds(high), m.log_odds(low)]
     )
-    assert m.with_threshold(3.0).min_log_odds == 3.0
+    t = m.with_threshold(3.0)
+    assert t.min_log_odds == 3.0 and np.array_equal(t.ball_low, m.ball_low)
+
+
+def test_a_feature_beyond_the_balls_range_costs_log_odds_at_the_limit_slope() -> None:
+    m = default_ball_model()
+    limited = np.array([f in LIMITED for f in FEATURES])
+    x = np.where(limited, _inside_ball_range(m), m.mean)
+
+    def weighed(v: np.ndarray) -> float:
+        return float(m.weights[0] + ((np.clip(v, m.low, m.high) - m.mean) / m.scale) @ m.weights[1:])
+
+    assert m.log_odds(x) == pytest.approx(weighed(x))  # inside every range: the weighed evidence
+    for name in LIMITED:
+        k = FEATURES.index(name)
+        assert m.ball_low[k] < m.ball_high[k]
+        for edge, step in ((m.ball_high[k], 0.5), (m.ball_low[k], -0.5)):
+            y = x.copy()
+            y[k] = edge + step
+            assert m.log_odds(y) == pytest.approx(weighed(y) - LIMIT_SLOPE * 0.5)
+    # Unweighed features carry no fitted weight: only their limits count.
+    for name in UNWEIGHTED:
+        assert m.weights[FEATURES.index(name) + 1] == 0.0
+
+
+def test_the_ball_range_is_the_training_balls_range_and_leaves_the_threshold(tmp_path: Path) -> None:
+    table = collect_candidates(_blob_set(tmp_path), progress=False)
+    model = fit_ball_model(table)
+    balls = table.features[table.ball]
+    for name in LIMITED:
+        k = FEATURES.index(name)
+        assert model.ball_low[k] == balls[:, k].min() and model.ball_high[k] == balls[:, k].max()
+    # The threshold is chosen on the weighed evidence alone (the limits veto, they do not
+    # move it): the same model without limits picks the same one.
+    free = dataclasses.replace(
+        model, ball_low=np.full(len(FEATURES), -np.inf), ball_high=np.full(len(FEATURES), np.inf)
+    )
+    best, hit, crop = photo_outcomes(table, free.log_odds_many(table.features), np.arange(table.photos))
+    assert choose_threshold(best, hit, crop, 0.05).min_log_odds == model.min_log_odds
+
+
+# -- the kinds of false positive of issue 16 item 22 ------------------------------------------
+# Each scene was detected by the model shipped before the ball-range limits (log-odds
+# 0.4 to 4.1 above its threshold) and is vetoed now; a felt ball in the same scene still
+# passes.
+
+
+def test_a_small_flat_coloured_cap_is_not_a_ball() -> None:
+    # A cap of a tennis ball's colour, r = 14 px (in the 7-15 px range of the issue), with
+    # 1.5 grey levels of noise: its colour spread (0.007) is below every training ball's.
+    cap = draw_ball(clutter(seed=2), 320.3, 240.6, 14.0, TENNIS_BGR, texture=1.5)
+    st = PaperDetector().stages(cap)
+    c = st.candidates[0]
+    assert c.radius_px == pytest.approx(14.0, abs=1.0)
+    assert math.log(c.colour_spread) < default_ball_model().ball_low[FEATURES.index("log_colour_spread")]
+    assert st.chosen is None and not FastDetector().detect(cap).found
+    assert PaperDetector().detect(draw_ball(clutter(seed=2), 320.3, 240.6, 14.0)).found  # felt
+
+
+@pytest.mark.parametrize("r", [30.0, 20.0])
+def test_a_halftone_print_is_not_a_ball(r: float) -> None:
+    img = halftone_print(r)
+    st = PaperDetector().stages(img)
+    c = st.candidates[0]
+    assert c.radius_px == pytest.approx(r, abs=1.0) and c.fill > 0.95 and c.roundness > 0.95
+    assert math.log(c.texture) > default_ball_model().ball_high[FEATURES.index("log_texture")]
+    assert st.chosen is None and not FastDetector().detect(img).found
+    paper = np.full((480, 640, 3), 235, np.uint8)
+    assert PaperDetector().detect(draw_ball(paper, 320.0, 240.0, r)).found  # felt on the same paper
+
+
+@pytest.mark.parametrize("r", [25.0, 15.0])
+def test_a_dim_patch_in_a_dark_scene_is_not_a_ball(r: float) -> None:
+    img = dim_scene(r)
+    st = PaperDetector().stages(img)
+    c = st.candidates[0]
+    assert c.radius_px == pytest.approx(r, abs=1.0)
+    assert math.log(c.value) < default_ball_model().ball_low[FEATURES.index("log_value")]
+    assert st.chosen is None and not FastDetector().detect(img).found
+    dark = np.full((480, 640, 3), 28, np.uint8)
+    assert PaperDetector().detect(draw_ball(dark, 320.0, 240.0, r)).found  # a lit ball in the dark room
 
 
 def test_default_model_says_where_it_came_from() -> None:
@@ -77,10 +179,15 @@ def test_default_model_says_where_it_came_from() -> None:
     [
         ({"format": "other"}, "field 'format'"),
         ({"features": ["log_fill"]}, "field 'features'"),
-        ({"weights": [1.0, 2.0]}, "field 'weights' must be a list of 13 numbers"),
-        ({"mean": ["a"] * 12}, "field 'mean'"),
+        ({"weights": [1.0, 2.0]}, f"field 'weights' must be a list of {len(FEATURES) + 1} numbers"),
+        ({"mean": ["a"] * len(FEATURES)}, "field 'mean'"),
         ({"min_log_odds": "x"}, "field 'min_log_odds'"),
-        ({"scale": [0.0] * 12}, "scale must be positive"),
+        ({"scale": [0.0] * len(FEATURES)}, "scale must be positive"),
+        ({"ball_range": {"log_texture": [0.0, 1.0]}}, "field 'ball_range' must map"),
+        (
+            {"ball_range": {"log_colour_spread": [0, 1], "log_texture": [2, 1], "log_value": [0, 1]}},
+            r"field 'ball_range.log_texture' must be \[low, high\]",
+        ),
     ],
 )
 def test_bad_model_files_name_the_field(tmp_path: Path, edit: dict[str, object], message: str) -> None:
