@@ -75,10 +75,8 @@ class CircleCandidate:
         same disk, over ``mean(S) + 3`` (the Laplacian of ``(R + G + B) / 3`` over its
         mean plus one): fine detail relative to the light.  Felt in a lit photo sits in
         a window (0.012..0.15, 5th..95th percentile over the shared photos' balls); a
-        flat cap, paint or a solid print is below it, a halftone print, grass, foliage or
-        a dim patch dominated by sensor noise above it.
-    value : float
-        Brightness of the ball's mean colour: its largest channel over 255.
+        flat cap, paint or a solid print is below it, a halftone print, grass or foliage
+        above it.
     washed : bool
         Found by the washed-out search (:func:`washed_out_candidates`).
     log_odds : float
@@ -104,7 +102,6 @@ class CircleCandidate:
     roundness: float
     colour_spread: float = 0.0
     texture: float = 0.0
-    value: float = 0.0
     washed: bool = False
     log_odds: float = -math.inf
     passed: bool = field(default=False)
@@ -127,7 +124,6 @@ class CircleCandidate:
             washed=self.washed,
             colour_spread=self.colour_spread,
             texture=self.texture,
-            value=self.value,
         )
 
     @property
@@ -338,7 +334,6 @@ def circle_check(
         total = bgr[0] + bgr[1] + bgr[2] + 1.0
         green_red = (bgr[1] - bgr[2]) / total
         emphasis = max(0.0, (2.0 * bgr[1] - bgr[2] - bgr[0]) / total)
-        value = max(bgr) / 255.0
         spread = texture = 0.0
         log_odds = -math.inf
         if min_r <= r <= max_r and visible >= 0.5:
@@ -357,7 +352,6 @@ def circle_check(
                     washed=washed,
                     colour_spread=spread,
                     texture=texture,
-                    value=value,
                 )
             )
         return CircleCandidate(
@@ -377,7 +371,6 @@ def circle_check(
             roundness=roundness,
             colour_spread=spread,
             texture=texture,
-            value=value,
             washed=washed,
             log_odds=log_odds,
             passed=log_odds >= threshold,

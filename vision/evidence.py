@@ -34,7 +34,7 @@ import functools
 import json
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -68,26 +68,30 @@ FEATURES: tuple[str, ...] = (
     "log_colour_spread",
     "log_colour_spread_sq",
     "log_texture",
-    "log_value",
 )
 
-#: Features with a *ball range*: a candidate beyond the range every training ball lay in
-#: loses :data:`LIMIT_SLOPE` log-odds per unit of the feature (a factor of e in colour
-#: spread, texture or brightness) outside it, whatever the weighed evidence says.  The
-#: weights learn only what the training candidates show; these limits say that a colour
-#: flatter than any ball's (a plastic cap, a can's printed label), a surface finer or
-#: coarser than any felt seen (a halftone print, sensor noise) or a patch darker than
-#: any ball seen (a dim patch in a dark scene) is not a ball, however round and well
-#: filled.  They veto; they do not move the detection threshold
-#: (:func:`vision.training.fit_ball_model`).
-LIMITED: tuple[str, ...] = ("log_colour_spread", "log_texture", "log_value")
+#: Features with a *ball range*: a candidate beyond the range every training ball lay in,
+#: widened by :data:`LIMIT_MARGIN`, loses :data:`LIMIT_SLOPE` log-odds per unit of the
+#: feature (a factor of e in colour spread or texture) outside it, whatever the weighed
+#: evidence says.  The weights learn only what the training candidates show; these
+#: limits say that a colour flatter than any ball's (a plastic cap, a can's printed
+#: label) or a surface finer or coarser than any felt seen (a halftone print) is not a
+#: ball, however round and well filled.  They veto; they do not move the detection
+#: threshold (:func:`vision.training.fit_ball_model`).  A brightness limit (darker than
+#: any ball seen: a dim patch in a dark scene) was tried and left out: it also vetoed
+#: the simulator's ball in dim light (``fuzzytrack.sim``, scenario ``lighting_change``),
+#: which is darker than the dim patches it was meant for.
+LIMITED: tuple[str, ...] = ("log_colour_spread", "log_texture")
 
-#: Features that enter only through their ball range, with no fitted weight: brightness
-#: depends on the exposure (the shared video's ball is dark against white cabinets), so
-#: it is not evidence in itself, only its extreme is; texture as a weighed feature took
-#: the colour spread's weight and let a ball-coloured cross on a flat background pass
-#: (``tests/vision/test_circle.py``), as a limit it only vetoes.
-UNWEIGHTED: tuple[str, ...] = ("log_texture", "log_value")
+#: Each ball range is widened by this fraction of its width at both ends before it
+#: limits (a tolerance for balls a little beyond the training ones: the simulator's
+#: rendered ball at 2 m has a colour spread 2 % below the photos' least).
+LIMIT_MARGIN = 0.1
+
+#: Features that enter only through their ball range, with no fitted weight: texture as
+#: a weighed feature took the colour spread's weight and let a ball-coloured cross on a
+#: flat background pass (``tests/vision/test_circle.py``); as a limit it only vetoes.
+UNWEIGHTED: tuple[str, ...] = ("log_texture",)
 
 #: Log-odds lost per unit of a :data:`LIMITED` feature beyond the training balls' range:
 #: 10 % outside costs about 1.9, a factor of 1.3 about 5 (more than the evidence of a
@@ -102,8 +106,6 @@ _LOG_CUT_RADIUS = math.log(65.0)
 _SPREAD_FLOOR = 1e-3
 #: Floor of the texture before its logarithm (a flat 8-bit colour has 0).
 _TEXTURE_FLOOR = 1e-3
-#: Floor of the brightness before its logarithm (one grey level).
-_VALUE_FLOOR = 1.0 / 255.0
 
 
 class BallModelError(ValueError):
@@ -122,7 +124,6 @@ def feature_vector(
     washed: bool,
     colour_spread: float,
     texture: float,
-    value: float,
 ) -> F64:
     """The :data:`FEATURES` of one candidate (see :class:`vision.circle.CircleCandidate`).
 
@@ -154,15 +155,11 @@ def feature_vector(
     texture : float, keyword-only
         Brightness detail over the inner disk relative to its brightness (logarithm:
         felt has a window of fine texture; a flat cap or a solid print has less, a
-        halftone print or a dim patch of sensor noise more).  Used only through its
-        ball range (:data:`UNWEIGHTED`).
-    value : float, keyword-only
-        Brightness of the mean colour, its largest channel over 255 (logarithm; used
-        only through its ball range).
+        halftone print more).  Used only through its ball range (:data:`UNWEIGHTED`).
 
     Returns
     -------
-    ndarray, shape (14,), float64
+    ndarray, shape (13,), float64
     """
     lr = math.log(max(radius_px, 1.0))
     ls = math.log(max(colour_spread, _SPREAD_FLOOR))
@@ -182,7 +179,6 @@ def feature_vector(
             ls,
             ls * ls,
             lt,
-            math.log(max(value, _VALUE_FLOOR)),
         ],
         dtype=np.float64,
     )
@@ -255,7 +251,8 @@ class BallModel:
         Least log-odds of a detection.
     ball_low, ball_high : ndarray, shape (K,)
         Range of each :data:`LIMITED` feature over the training balls (``-inf``, ``inf``
-        for the others); beyond it a candidate loses :data:`LIMIT_SLOPE` log-odds per unit.
+        for the others); beyond it, widened by :data:`LIMIT_MARGIN`, a candidate loses
+        :data:`LIMIT_SLOPE` log-odds per unit.
     provenance : dict
         What it was fitted on and how (labels file and its sha256, counts, penalty,
         false-positive budget, the command).
@@ -271,6 +268,8 @@ class BallModel:
     ball_low: F64
     ball_high: F64
     provenance: Mapping[str, Any]
+    _limit_low: F64 = field(init=False, repr=False)
+    _limit_high: F64 = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         k = len(self.features)
@@ -285,6 +284,10 @@ class BallModel:
             raise BallModelError(f"BallModel: weights must have {k + 1} values, got {self.weights.shape}")
         if not np.all(self.scale > 0):
             raise BallModelError("BallModel: every scale must be positive")
+        finite = np.isfinite(self.ball_low) & np.isfinite(self.ball_high)
+        margin = np.where(finite, LIMIT_MARGIN * (np.where(finite, self.ball_high - self.ball_low, 0.0)), 0.0)
+        object.__setattr__(self, "_limit_low", self.ball_low - margin)
+        object.__setattr__(self, "_limit_high", self.ball_high + margin)
 
     def log_odds(self, x: F64) -> float:
         """Log-odds that a candidate with features ``x`` (shape (K,)) is a ball."""
@@ -297,7 +300,7 @@ class BallModel:
         :data:`LIMIT_SLOPE` per unit a :data:`LIMITED` feature lies beyond the balls' range.
         """
         z = (np.clip(x, self.low, self.high) - self.mean) / self.scale
-        beyond = np.maximum(x - self.ball_high, 0.0) + np.maximum(self.ball_low - x, 0.0)
+        beyond = np.maximum(x - self._limit_high, 0.0) + np.maximum(self._limit_low - x, 0.0)
         out: F64 = self.weights[0] + z @ self.weights[1:] - LIMIT_SLOPE * beyond.sum(axis=1)
         return out
 

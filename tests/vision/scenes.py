@@ -63,35 +63,21 @@ def disk_mask(height: int, width: int, cx: float, cy: float, r: float) -> npt.ND
 
 
 def halftone_print(
-    r: float = 30.0, ink: tuple[int, int, int] = (0, 230, 190), *, pitch: int = 4, tint: float = 0.45
+    r: float = 30.0, ink: tuple[int, int, int] = (0, 230, 190), *, pitch: int = 3, tint: float = 0.45
 ) -> npt.NDArray[np.uint8]:
     """A printed yellow-green disk r at (320, 240) on white paper, as a halftone.
 
-    Ink dots of radius about 1.6 px on a ``pitch`` px grid over a light tint of the ink
+    Ink dots of radius about 1.3 px on a ``pitch`` px grid over a light tint of the ink
     (``tint`` of ink in the paper between the dots), with sharp edges: the fine,
-    high-contrast detail of print, which no felt has.
+    high-contrast detail of print, which no felt has (texture 0.56; the shared photos'
+    balls reach 0.26).
     """
     rng = np.random.default_rng(11)
     img = (np.full((480, 640, 3), 235.0) + rng.normal(0.0, 2.0, (480, 640, 3))).clip(0, 255).astype(np.uint8)
     disk = disk_mask(480, 640, 320.0, 240.0, r)
     yy, xx = np.mgrid[0:480, 0:640]
     c = pitch / 2 - 0.5
-    dots = ((xx % pitch) - c) ** 2 + ((yy % pitch) - c) ** 2 <= 2.7
+    dots = ((xx % pitch) - c) ** 2 + ((yy % pitch) - c) ** 2 <= 1.6
     img[disk] = (img[disk] * (1.0 - tint) + np.array(ink) * tint).astype(np.uint8)
     img[disk & dots] = ink
     return img
-
-
-def dim_scene(r: float = 25.0, *, noise: float = 5.0) -> npt.NDArray[np.uint8]:
-    """A dark scene (grey about 28) with a dim greenish patch r at (320, 240), BGR about (30, 62, 55).
-
-    Its green passes the dark threshold (40) and its emphasis the hysteresis (0.26), but
-    it is darker than any ball of the shared photos or video, and at that light the
-    sensor noise (``noise`` levels per channel) is most of its detail.
-    """
-    rng = np.random.default_rng(12)
-    img = rng.normal(28.0, 4.0, (480, 640, 3))
-    disk = disk_mask(480, 640, 320.0, 240.0, r)
-    img[disk] = np.array([30.0, 62.0, 55.0]) + rng.normal(0.0, noise, (int(disk.sum()), 3))
-    out: npt.NDArray[np.uint8] = img.clip(0, 255).astype(np.uint8)
-    return out

@@ -11,12 +11,13 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.vision.scenes import TENNIS_BGR, clutter, dim_scene, draw_ball, halftone_print
+from tests.vision.scenes import TENNIS_BGR, clutter, draw_ball, halftone_print
 from vision import FastDetector, PaperDetector
 from vision.crossval import cross_validate, cross_validate_ball_model
 from vision.evaluate import evaluate_photos
 from vision.evidence import (
     FEATURES,
+    LIMIT_MARGIN,
     LIMIT_SLOPE,
     LIMITED,
     UNWEIGHTED,
@@ -100,8 +101,11 @@ def test_a_feature_beyond_the_balls_range_costs_log_odds_at_the_limit_slope() ->
     for name in LIMITED:
         k = FEATURES.index(name)
         assert m.ball_low[k] < m.ball_high[k]
-        for edge, step in ((m.ball_high[k], 0.5), (m.ball_low[k], -0.5)):
+        margin = LIMIT_MARGIN * (m.ball_high[k] - m.ball_low[k])
+        for edge, step in ((m.ball_high[k] + margin, 0.5), (m.ball_low[k] - margin, -0.5)):
             y = x.copy()
+            y[k] = edge
+            assert m.log_odds(y) == pytest.approx(weighed(y))  # the widened range's end: no loss
             y[k] = edge + step
             assert m.log_odds(y) == pytest.approx(weighed(y) - LIMIT_SLOPE * 0.5)
     # Unweighed features carry no fitted weight: only their limits count.
@@ -127,8 +131,8 @@ def test_the_ball_range_is_the_training_balls_range_and_leaves_the_threshold(tmp
 
 # -- the kinds of false positive of issue 16 item 22 ------------------------------------------
 # Each scene was detected by the model shipped before the ball-range limits (log-odds
-# 0.4 to 4.1 above its threshold) and is vetoed now; a felt ball in the same scene still
-# passes.
+# 0.4 to 4.3 above its threshold) and is vetoed now; a felt ball in the same scene still
+# passes.  (A dim patch in a dark scene is not addressed: see vision.evidence.LIMITED.)
 
 
 def test_a_small_flat_coloured_cap_is_not_a_ball() -> None:
@@ -155,18 +159,6 @@ def test_a_halftone_print_is_not_a_ball(r: float) -> None:
     assert PaperDetector().detect(draw_ball(paper, 320.0, 240.0, r)).found  # felt on the same paper
 
 
-@pytest.mark.parametrize("r", [25.0, 15.0])
-def test_a_dim_patch_in_a_dark_scene_is_not_a_ball(r: float) -> None:
-    img = dim_scene(r)
-    st = PaperDetector().stages(img)
-    c = st.candidates[0]
-    assert c.radius_px == pytest.approx(r, abs=1.0)
-    assert math.log(c.value) < default_ball_model().ball_low[FEATURES.index("log_value")]
-    assert st.chosen is None and not FastDetector().detect(img).found
-    dark = np.full((480, 640, 3), 28, np.uint8)
-    assert PaperDetector().detect(draw_ball(dark, 320.0, 240.0, r)).found  # a lit ball in the dark room
-
-
 def test_default_model_says_where_it_came_from() -> None:
     prov = default_ball_model().provenance
     assert prov["labels"] == "labels.csv" and len(prov["labels_sha256"]) == 64
@@ -185,7 +177,7 @@ def test_default_model_says_where_it_came_from() -> None:
         ({"scale": [0.0] * len(FEATURES)}, "scale must be positive"),
         ({"ball_range": {"log_texture": [0.0, 1.0]}}, "field 'ball_range' must map"),
         (
-            {"ball_range": {"log_colour_spread": [0, 1], "log_texture": [2, 1], "log_value": [0, 1]}},
+            {"ball_range": {"log_colour_spread": [0, 1], "log_texture": [2, 1]}},
             r"field 'ball_range.log_texture' must be \[low, high\]",
         ),
     ],
