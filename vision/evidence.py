@@ -21,7 +21,10 @@ clipped to the range it had in training: the model is never extrapolated, so a
 synthetic disk of perfectly uniform colour scores like the most uniform ball it saw,
 not beyond.  The candidate with the highest log-odds is the ball when they are at
 least :attr:`BallModel.min_log_odds`, chosen in training as the highest recall that
-keeps the false positives on the ball-free crops within a budget.
+keeps the false positives on the ball-free crops within a budget.  Clipping also means
+that a kind of object the training crops never showed cannot score below the least
+they did; the *ball ranges* (:data:`LIMITED`) veto candidates whose colour spread or
+texture lies outside the range of every training ball (issue 16 item 22).
 
 :func:`vision.training.fit_ball_model` fits the model (``fuzzytrack vision-fit``);
 the default, ``vision/data/ball_model.json``, was fitted on the shared tennis photos

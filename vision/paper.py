@@ -33,7 +33,9 @@ modules in this order:
    labelled photos) into the log-odds that it is a ball.  Over-exposed pixels (a
    highlight) count neither for nor against.  The candidate with the highest log-odds
    is the ball when they reach :attr:`PaperParams.log_odds_threshold`
-   (:attr:`CircleCandidate.score`).
+   (:attr:`CircleCandidate.score`).  A candidate whose colour spread or texture lies
+   outside the range of every training ball (a flat-coloured cap, a halftone print) is
+   vetoed (:data:`vision.evidence.LIMITED`).
 7. **Centre of gravity** ``X = sum(x_n) / n``, ``Y = sum(y_n) / n`` (eq. 2) and the
    bounding box of the ball-coloured pixels inside the chosen cluster's circle.
 
