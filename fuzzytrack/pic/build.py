@@ -357,6 +357,7 @@ def build(
     tables_dir: str | Path | None = None,
     *,
     bench: bool = False,
+    framed_only: bool = False,
     firmware_dir: str | Path | None = None,
     extra_cflags: str = "",
     timeout_s: float = 900.0,
@@ -374,6 +375,9 @@ def build(
         Folder with ``fuzzy_tables.c``/``.h``; default ``firmware/generated``.
     bench : bool
         Build the cycle-count bench (``build/<target>-bench/``) instead.
+    framed_only : bool
+        Build a chip that ignores the paper's single bytes from reset (``FRAMED_ONLY=1``,
+        ``build/<target>-framed/``; firmware/PROTOCOL.md).
     firmware_dir : path, optional
         The firmware source folder; default the checkout's ``firmware/``.
     extra_cflags : str
@@ -406,13 +410,14 @@ def build(
             f"{tables / 'fuzzy_tables.c'} not found: generate the tables first "
             f"(fuzzytrack codegen --out {tables}) or pass another tables folder"
         )
-    args = [f"TARGET={t.name}", f"TABLES={tables}", f"BENCH={1 if bench else 0}", f"SDCC={tools.sdcc}", "pic"]
+    args = [f"TARGET={t.name}", f"TABLES={tables}", f"BENCH={1 if bench else 0}", f"SDCC={tools.sdcc}"]
+    args += [f"FRAMED_ONLY={1 if framed_only else 0}", "pic"]
     if extra_cflags:
         args.append(f"PIC_EXTRA_CFLAGS={extra_cflags}")
     env = dict(os.environ)
     env["PATH"] = f"{tools.sdcc.parent}{os.pathsep}{env.get('PATH', '')}"
     r = run_make(args, firmware_dir=fw, timeout_s=timeout_s, env=env)
-    out_dir = fw / "build" / (f"{t.name}-bench" if bench else t.name)
+    out_dir = fw / "build" / (t.name + ("-bench" if bench else "") + ("-framed" if framed_only else ""))
     hex_path, map_path, cod_path = out_dir / "fw.hex", out_dir / "fw.map", out_dir / "fw.cod"
     if r.returncode != 0 or not hex_path.is_file() or not map_path.is_file():
         raise BuildError(_failure(r, 25))

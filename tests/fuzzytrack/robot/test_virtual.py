@@ -228,3 +228,24 @@ def test_gpsim_dies_with_a_killed_virtual_robot_and_leftovers_are_cleaned(
     finally:
         again.send_signal(signal.SIGTERM)
         again.communicate(timeout=60)
+
+
+@pytest.mark.toolchain
+def test_framed_only_pic_build_ignores_the_papers_bytes(pic_toolchain: Path) -> None:
+    """``FRAMED_ONLY=1`` on the real hex in gpsim: identifies as built framed-only, a legacy
+    F is ignored, a command frame works (issue 16 item 2)."""
+    from fuzzytrack.pic.build import build
+
+    hex_path = build("16f877a", framed_only=True).hex_path
+    assert hex_path.parent.name == "16f877a-framed"
+    fw = GpsimFirmware(hex_path=hex_path)
+    try:
+        with VirtualRobot(fw) as robot, SerialLink(robot.path, stderr=None, ack_timeout_s=2.0) as link:
+            assert link.identity is not None and link.identity.firmware == "fuzzytrack-pic16f877a"
+            assert link.identity.mode == 0x03  # framed-only now, and built so
+            time.sleep(0.05)
+            assert link.exchange(P.encode_legacy("F"), timeout_s=0.5) is None
+            reply = link.exchange(P.encode_command(1, "F"), timeout_s=2.0)
+            assert reply is not None and reply.command == "F" and not reply.legacy
+    finally:
+        fw.close()
