@@ -86,3 +86,36 @@ def test_surface_chosen_inputs_fixed_values_and_3d(shared: Path) -> None:
         plot_surface(system, inputs=["food", "service"], fixed={"food": 1.0})
     with pytest.raises(ValueError, match="no input 'nope'"):
         plot_surface(system, inputs=["food", "nope"])
+
+
+def _many_sets_fll(n: int) -> str:
+    terms = "\n".join(f"  term: set_{k:02d} Triangle {k - 1} {k} {k + 1}" for k in range(n))
+    return (
+        "Engine: many\nInputVariable: x\n  enabled: true\n  range: -1 "
+        f"{n}\n{terms}\nOutputVariable: y\n  enabled: true\n  range: 0 1\n"
+        "  default: nan\n  defuzzifier: Centroid 100\n  aggregation: Maximum\n"
+        "  term: low Triangle 0 0 1\n  term: high Triangle 0 1 1\n"
+        "RuleBlock: rules\n  conjunction: Minimum\n  disjunction: Maximum\n  implication: Minimum\n"
+        "  activation: General\n  rule: if x is set_00 then y is low\n"
+    )
+
+
+def test_memberships_legend_with_many_sets_stays_inside_the_figure() -> None:
+    from fuzzy import loads
+    from fuzzy.plotting import plot_memberships
+
+    system = loads(_many_sets_fll(20), "fll")
+    fig = plot_memberships(system)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legend = fig.axes[0].get_legend()
+    assert legend is not None and len(legend.get_texts()) == 20
+    # 20 sets: several columns, not one list taller than the panel.
+    columns = {round(t.get_window_extent(renderer).x0) for t in legend.get_texts()}
+    assert len(columns) >= 3
+    box = legend.get_window_extent(renderer)
+    fig_box = fig.bbox
+    assert box.y0 >= fig_box.y0 - 1 and box.y1 <= fig_box.y1 + 1  # no entry cut off vertically
