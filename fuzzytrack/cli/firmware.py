@@ -132,6 +132,8 @@ def run_bench(args: argparse.Namespace) -> int:
     out["calibration_cycles"] = res.calibration_cycles
     out["fuzzy_update_cycles"] = res.fuzzy_update_cycles
     out["fuzzy_update_with_ticks_cycles"] = res.fuzzy_update_with_ticks_cycles
+    out["fuzzy_control_with_ticks_measured"] = res.fuzzy_control_with_ticks
+    out["fuzzy_frame_with_ticks_measured"] = res.fuzzy_frame_with_ticks
     w = res.fis_worst
     out["fis_eval_all_inputs"] = (
         {
@@ -159,8 +161,9 @@ def run_bench(args: argparse.Namespace) -> int:
                 f"worst at x_offset_q {w.worst_x_offset_q}, box_size_q {w.worst_box_size_q} (a bench point)"
             )
         print(
-            f"  fuzzy update with the tick interrupt at the maximum step rate: "
-            f"<= {res.fuzzy_update_with_ticks_cycles} cycles elapsed (context save not included)"
+            f"  fuzzy update with the tick interrupt at the maximum step rate: measured "
+            f"{res.fuzzy_control_with_ticks} cycles elapsed (whole frame {res.fuzzy_frame_with_ticks}); "
+            f"bound <= {res.fuzzy_update_with_ticks_cycles} without the context save"
         )
         verdict = "within" if res.within_budget else "OVER"
         print(

@@ -159,6 +159,10 @@ class BenchResult:
     fis_worst : FisWorstCase or None
         ``fis_eval_q`` over all inputs; its worst input is the last bench point, so
         ``fis_eval.max`` and the fuzzy maxima include the worst case.
+    fuzzy_frame_with_ticks, fuzzy_control_with_ticks : int or None
+        Measured, not bounded: the whole fuzzy frame and its controller share on the worst
+        input with the timer interrupt running and both motors stepping at full rate
+        (elapsed cycles, every interrupt that landed in it included, context save too).
     """
 
     target: str
@@ -173,6 +177,8 @@ class BenchResult:
     calibration_cycles: int
     budget_cycles: int
     fis_worst: FisWorstCase | None = None
+    fuzzy_frame_with_ticks: int | None = None
+    fuzzy_control_with_ticks: int | None = None
 
     @property
     def fuzzy_update_cycles(self) -> int:
@@ -258,12 +264,14 @@ def bench(
     ctl = symbols.get("_ctl_measurement")
     targets = symbols.get("_stepper_set_targets")
     n = len(BENCH_POINTS)
-    n_pairs = 1 + 3 * n + 1 + _BENCH_TICKS + 1
+    n_pairs = 1 + 3 * n + 1 + _BENCH_TICKS + 1 + 1
     script = GpsimScript(t.name).add("break e _bench_begin", "break e _bench_end", "break e _bench_done")
     extra = 0
     if ctl is not None and targets is not None:
         script.add("break e _ctl_measurement", "break e _stepper_set_targets")
-        extra = 2 * (2 * n) + 1  # per measurement frame both, per rate frame set_targets
+        # per measurement frame both (the last one with interrupts on too), per rate frame
+        # set_targets, and the full-rate rate frame fed before the interrupts start
+        extra = 2 * (2 * n + 1) + 1 + 1
     script.break_cycle(200_000_000)  # safety stop, far beyond the run
     for _ in range(2 * n_pairs + extra + 4):
         script.run().print_cycles()
@@ -313,4 +321,8 @@ def bench(
         calibration_cycles=cal,
         budget_cycles=t.fuzzy_budget_cycles,
         fis_worst=worst,
+        fuzzy_frame_with_ticks=net[3 * n + 2 + _BENCH_TICKS],
+        fuzzy_control_with_ticks=(
+            share.max if (share := control_share([frames[3 * n + 2 + _BENCH_TICKS]])) else None
+        ),
     )

@@ -608,6 +608,13 @@ def test_bench_counts_cycles(target: str, pic_toolchain: Path) -> None:
     assert w is not None and 0 < w.best_cycles <= w.worst_cycles
     assert r.fis_eval.samples[-1] == r.fis_eval.max
     assert r.fuzzy_update_with_ticks_cycles >= r.fuzzy_update_cycles + r.tick.max
+    # Measured with the tick interrupt stepping both motors at full rate: never cheaper than
+    # without, and dearer whenever the update is longer than one 1,000-cycle tick period.
+    assert r.fuzzy_control_with_ticks is not None and r.fuzzy_frame_with_ticks is not None
+    assert r.fuzzy_control_with_ticks >= r.fuzzy_update_cycles
+    assert r.fuzzy_frame_with_ticks > r.fuzzy_frame.max  # a frame spans > 1 tick on both parts
+    if r.fuzzy_update_cycles > 5_000_000 // _config()["APP_TICK_HZ"]:
+        assert r.fuzzy_control_with_ticks > r.fuzzy_update_cycles  # at least one tick inside
 
 
 # ---------------------------------------------------------------------------

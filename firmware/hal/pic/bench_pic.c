@@ -7,7 +7,7 @@
  * subtracts the cost of an empty bracket (the first pair, id 0). Interrupts
  * stay off, so no tick lands inside a measurement. Measurement ids (the
  * argument of bench_begin, read from WREG/the stack by nobody: the host only
- * relies on the fixed order below):
+ * relies on the fixed order below; interrupts are on only for the last one):
  *
  *   0                 empty bracket (calibration)
  *   1 .. N            fis_eval_q() alone, one per bench_points[] entry
@@ -16,6 +16,9 @@
  *   3N+1              rate frame: last byte (CRC) in + app_poll()
  *   3N+2 .. 3N+17     16 consecutive app_tick() calls after that rate frame
  *   3N+18             one proto_crc_byte() call (the per-byte CRC-8 cost)
+ *   3N+19             fuzzy measurement frame on the worst input with the timer
+ *                     interrupt running and both motors at full rate (every tick
+ *                     that lands in it is counted)
  *
  * then bench_done() is called forever. Inside the frame measurements the host
  * also breaks on ctl_measurement() and stepper_set_targets() to split off
@@ -28,6 +31,7 @@
 #include "fuzzy_tables.h"
 #include "hal.h"
 #include "protocol.h"
+#include "stepper.h"
 
 #define BENCH_N_POINTS 10u
 
@@ -159,6 +163,32 @@ void main(void)
     proto_crc_byte(0xA5u);
     bench_end();
     bench_l = (int8_t)proto_crc;
+
+    /* Both motors to full rate (127/127), interrupts on, wait for the ramp (254 ms)
+     * to reach it, then one fuzzy frame on the worst input: what the update costs
+     * in elapsed cycles while the ISR steps both motors at 1000 steps/s. */
+    frame[0] = 0xA5u;
+    frame[1] = 0x02u;
+    frame[2] = 0x78u;
+    frame[3] = 127u;
+    frame[4] = 127u;
+    frame[5] = bench_crc8(&frame[1], 4u);
+    for (i = 0u; i < 6u; i++) {
+        app_rx_byte(frame[i]);
+    }
+    app_poll();
+    pic_tx_discard();
+    pic_board_start();
+    while (*(volatile uint8_t *)&step_mag_l != 127u || *(volatile uint8_t *)&step_mag_r != 127u) {
+    }
+    frame[0] = 0xA5u;
+    frame[1] = 0x01u;
+    frame[2] = 0x79u;
+    frame[3] = 0x03u; /* ball found, fuzzy */
+    frame[4] = (uint8_t)(int8_t)BENCH_WORST_X;
+    frame[5] = BENCH_WORST_BOX;
+    bench_frame(7u);
+    PIC_GIE = 0;
 
     for (;;) {
         bench_done();
