@@ -134,6 +134,7 @@ class Chunk:
     plant: str
     dropout: DropoutModel
     vision: bool
+    firmware: str = ""  # "host": through the firmware in the loop (fuzzytrack.sim.firmware_loop)
 
     @property
     def chunk_id(self) -> str:
@@ -148,6 +149,7 @@ class Chunk:
                 self.plant,
                 self.dropout,
                 self.vision,
+                *((self.firmware,) if self.firmware else ()),
             )
         )
         return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
@@ -164,6 +166,7 @@ def plan_chunks(
     vision: bool = False,
     families: Sequence[str] | None = None,
     batch: int = DEFAULT_BATCH,
+    firmware: str | None = None,
 ) -> list[Chunk]:
     """The chunks of an experiment.
 
@@ -196,9 +199,15 @@ def plan_chunks(
     parts_r = [[r] for r in rendered]
     fams = tuple(chosen)
     out: list[Chunk] = []
-    for label, factory in controllers.items():
+    # With a firmware, every controller also runs through it, labelled "NAME@FIRMWARE".
+    loops = [("", label, factory) for label, factory in controllers.items()]
+    if firmware:
+        loops += [(firmware, f"{label}@{firmware}", factory) for label, factory in controllers.items()]
+    for fw, label, factory in loops:
         fp = factory.fingerprint() if isinstance(factory, ControllerFactory) else label
         for part, is_rendered in [*((p, False) for p in parts), *((p, True) for p in parts_r)]:
+            if fw and is_rendered:
+                raise ValueError("--firmware runs on the geometric camera model only (drop --vision)")
             used = sorted({fi for _, fi, _ in part})
             local = {fi: j for j, fi in enumerate(used)}
             out.append(
@@ -212,6 +221,7 @@ def plan_chunks(
                     pl,
                     model,
                     is_rendered,
+                    fw,
                 )
             )
     return out
@@ -232,6 +242,8 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
         ctl = _CONTROLLERS[key] = chunk.factory()
     config = sim_config(chunk.plant, chunk.dropout)
     scenarios = [chunk.families[fi].scenario(s) for fi, s in chunk.runs]
+    if chunk.firmware:
+        return _firmware_rows(chunk, ctl, config, scenarios)
     sensors: list[Any] | None = None
     if chunk.vision:
         from fuzzytrack.sim.render import VisionSensor
@@ -259,6 +271,35 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
             "vision": chunk.vision,
         }
         row.update(m)
+        rows.append(row)
+    return rows
+
+
+_FIRMWARE: dict[str, Any] = {}
+
+
+def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[Any]) -> list[dict[str, Any]]:
+    """Rows of a chunk run through the firmware in the loop, one run at a time."""
+    from fuzzytrack.analysis.metrics import task_metrics_of_run
+    from fuzzytrack.sim.firmware_loop import open_firmware, simulate_firmware
+
+    fw = _FIRMWARE.get(chunk.firmware)
+    if fw is None:
+        fw = _FIRMWARE[chunk.firmware] = open_firmware(chunk.firmware)
+    settings = TaskSettings.for_config(config)
+    rows = []
+    for (fi, seed), sc in zip(chunk.runs, scenarios, strict=True):
+        fl = simulate_firmware(sc, ctl, fw, config=config)
+        row: dict[str, Any] = {
+            "family": chunk.families[fi].name,
+            "split": chunk.split,
+            "seed": seed,
+            "controller": chunk.label,
+            "plant": chunk.plant,
+            "dropout": chunk.dropout.name,
+            "vision": False,
+        }
+        row.update(task_metrics_of_run(fl.run, settings=settings).rows()[0])
         rows.append(row)
     return rows
 
@@ -420,6 +461,7 @@ def evaluate(
     batch: int = DEFAULT_BATCH,
     out_dir: str | Path | None = None,
     progress: bool = True,
+    firmware: str | None = None,
 ) -> ExperimentResult:
     """Run an experiment and return its runs table (see the module notes).
 
@@ -451,6 +493,9 @@ def evaluate(
         Keep finished chunks under ``out_dir/chunks`` and resume from them.
     progress : bool
         tqdm bar on stderr (runs done, rate, ETA).
+    firmware : str, optional
+        ``"host"``: every controller also runs with the firmware in the loop
+        (:mod:`fuzzytrack.sim.firmware_loop`), its rows labelled ``NAME@host``.
     """
     from tqdm import tqdm
 
@@ -464,6 +509,7 @@ def evaluate(
         vision=vision,
         families=families,
         batch=batch,
+        firmware=firmware,
     )
     t0 = time.perf_counter()
     results: list[list[dict[str, Any]] | None] = [None] * len(chunks)
@@ -502,7 +548,7 @@ def evaluate(
             ex.close()
     # Table order whatever the chunking: family (spec order), controller, seed.
     fam_order = {f.name: i for c in chunks for i, f in enumerate(_chosen(spec, families))}
-    ctl_order = {label: i for i, label in enumerate(controllers)}
+    ctl_order = {label: i for i, label in enumerate(dict.fromkeys(c.label for c in chunks))}
     rows_out = sorted(
         (r for res in results for r in (res or [])),
         key=lambda r: (fam_order[r["family"]], ctl_order[r["controller"]], r["seed"]),

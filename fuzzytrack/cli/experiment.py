@@ -57,6 +57,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     )
     r.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
     r.add_argument("--batch", type=int, default=None, metavar="N", help="runs simulated together per chunk")
+    r.add_argument(
+        "--firmware",
+        choices=("host", "gpsim"),
+        help="also run every controller with the firmware in the loop (rows NAME@host); "
+        "host: the portable firmware built for the host",
+    )
+    r.add_argument("--target", metavar="CHIP", help="PIC target of the gpsim loop: 16f877a or 18f4550")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=run)
     rep = acts.add_parser("report", help="rebuild summary.csv, paired.csv and the report from DIR/runs.csv")
@@ -105,6 +112,13 @@ def _run(args: argparse.Namespace) -> int:
             factory()
         except (ImportError, OSError) as exc:
             raise ValueError(f"controller {label!r} is not available: {exc}") from None
+    if args.firmware:
+        from fuzzytrack.sim.firmware_loop import check_firmware_choice, open_firmware
+
+        check_firmware_choice(args.firmware, names, target=args.target)
+        open_firmware(args.firmware, needs_tables="fuzzy-fixed" in names)  # builds libfwhost once
+    elif args.target:
+        raise ValueError("--target applies to --firmware gpsim only")
     out = Path(args.out)
     t0 = time.perf_counter()
     res = evaluate(
@@ -121,6 +135,7 @@ def _run(args: argparse.Namespace) -> int:
         batch=args.batch or DEFAULT_BATCH,
         out_dir=out,
         progress=not args.quiet,
+        firmware=args.firmware,
     )
     write_csv_atomic(out / "runs.csv", RUN_COLUMNS, res.rows)
     meta = {
@@ -137,10 +152,15 @@ def _run(args: argparse.Namespace) -> int:
         "executor": args.executor,
         "runs": len(res.rows),
     }
+    if args.firmware:
+        meta["firmware"] = (
+            f"{args.firmware}: every controller also through the firmware (NAME@{args.firmware})"
+        )
     tmp = out / ".experiment.json.tmp"
     tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
     tmp.replace(out / "experiment.json")
-    rep = build_report(res.rows, out, meta=meta, controllers=list(controllers))
+    labels = [*controllers, *(f"{n}@{args.firmware}" for n in controllers if args.firmware)]
+    rep = build_report(res.rows, out, meta=meta, controllers=labels)
     wall = time.perf_counter() - t0
     print(
         f"{len(res.rows)} runs ({res.reused_chunks} of {res.chunks} chunks reused), "

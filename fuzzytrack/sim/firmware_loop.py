@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzy.controller import Controller
+from fuzzytrack.pic.toolchain import UART_BAUD, find_gpsim, get_target
 from fuzzytrack.robot.backends import FirmwareBackend
 from fuzzytrack.robot.protocol import (
     REPLY_FLAG_WATCHDOG,
@@ -50,12 +51,18 @@ from fuzzytrack.sim.stepgen import DEFAULT_CONFIG, RATE_MAX_Q
 
 __all__ = [
     "CHIP_CONTROLLERS",
+    "FIRMWARE_BACKENDS",
     "FirmwareLoopConfig",
     "FirmwareLoopRun",
     "WireFaults",
+    "check_firmware_choice",
     "message_mode",
+    "open_firmware",
     "simulate_firmware",
 ]
+
+#: ``--firmware`` values: the host build (software in the loop), the hex in gpsim (processor in the loop).
+FIRMWARE_BACKENDS: tuple[str, ...] = ("host", "gpsim")
 
 #: Controllers the chip runs itself from a measurement frame (flag ``fuzzy`` selects the tables).
 CHIP_CONTROLLERS: dict[str, bool] = {"crisp": False, "fuzzy-fixed": True}
@@ -115,7 +122,7 @@ class FirmwareLoopConfig:
         Faults on the wire.
     """
 
-    baud: int = 9600
+    baud: int = UART_BAUD
     on_chip: bool | None = None
     pose_step_s: float = 0.002
     faults: WireFaults = field(default_factory=WireFaults)
@@ -173,6 +180,53 @@ def message_mode(controller: Controller, on_chip: bool | None) -> str:
             "or send its decisions as rate frames"
         )
     return "on-chip" if on_chip else "rates"
+
+
+def check_firmware_choice(firmware: str, controllers: list[str], *, target: str | None = None) -> None:
+    """Refuse, in one line naming what to install or choose, a firmware loop that cannot run.
+
+    Raises
+    ------
+    ValueError
+        Unknown back end or target; the gpsim loop (not available yet: the gpsim back end
+        reads no step pins), gpsim missing, or a controller the chip does not run.
+    OSError
+        gpsim missing (:class:`fuzzytrack.pic.toolchain.ToolchainError`, naming the installer).
+    """
+    if firmware not in FIRMWARE_BACKENDS:
+        raise ValueError(f"--firmware must be one of {', '.join(FIRMWARE_BACKENDS)}, got {firmware!r}")
+    if target is not None:
+        get_target(target)
+    if firmware == "gpsim":
+        bad = [c for c in controllers if c not in CHIP_CONTROLLERS]
+        if bad:
+            raise ValueError(
+                f"--firmware gpsim runs the chip's own controllers only ({', '.join(CHIP_CONTROLLERS)}); "
+                f"the chip does not run {', '.join(bad)}"
+            )
+        find_gpsim()
+        raise ValueError(
+            "--firmware gpsim: the processor-in-the-loop back end is not available yet "
+            "(GpsimFirmware reads no STEP/DIR pins); use --firmware host"
+        )
+
+
+def open_firmware(firmware: str, *, needs_tables: bool = False) -> FirmwareBackend:
+    """The back end named ``firmware`` (``"host"``), checked; ValueError/OSError in one line otherwise.
+
+    ``needs_tables``: the run asks the chip's fuzzy controller, so the library must link
+    the generated tables (``firmware/generated``), not the test double.
+    """
+    check_firmware_choice(firmware, [])
+    from fuzzytrack.robot.backends.host import HostFirmware
+
+    fw = HostFirmware()
+    if needs_tables and fw.fis_kind != "tables":
+        raise ValueError(
+            f"{fw.path} links no generated fuzzy tables (fis: {fw.fis_kind}); "
+            "generate them with `fuzzytrack codegen` into firmware/generated and rebuild"
+        )
+    return fw
 
 
 def _arc(pose: list[float], d_left_m: float, d_right_m: float, wheel_base_m: float) -> None:
