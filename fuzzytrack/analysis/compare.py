@@ -2,10 +2,11 @@
 
 * Simulated runs (from :func:`fuzzytrack.sim.simulate`, or their run logs written by
   :func:`fuzzytrack.sim.run.save_run`) get the closed-loop metrics of :mod:`fuzzytrack.sim.metrics`.
-* Real logs (from ``fuzzytrack track``: no ``truth`` per frame) are replayed open loop:
-  every logged detection goes through each controller, and :class:`ReplayResult` says
-  how often and where they differ, with an agreement matrix of the crisp letter against
-  the letter nearest to the fuzzy rates, and the smoothness of each.
+* Real logs (from ``fuzzytrack track``: no ``truth`` per frame) get no metrics row here
+  (a real log knows no distance or collision): :func:`compare_logs` replays them open
+  loop (:func:`fuzzytrack.analysis.replay.replay_log`: wheel-rate vectors, turn direction
+  agreement, smoothness).  Real closed-loop runs are compared by
+  :func:`fuzzytrack.analysis.realruns.compare_real_logs`.
 * :func:`check_claim` tests the project's claim per scenario: fuzzy has fewer command
   switches and lower RMS x-offset than crisp, without slower acquisition (more than one
   frame later) and without a collision.
@@ -23,22 +24,19 @@ import numpy as np
 import numpy.typing as npt
 
 from fuzzy.controller import Controller
-from fuzzy.decision import COMMANDS, CommandRates, DecisionArray
+from fuzzytrack.analysis.replay import LogReplay, replay_log
 from fuzzytrack.sim.camera import Sensor
-from fuzzytrack.sim.metrics import MetricSettings, RunMetrics, compute_metrics, metrics_of_run, motion_class
+from fuzzytrack.sim.metrics import MetricSettings, RunMetrics, compute_metrics, metrics_of_run
 from fuzzytrack.sim.run import SimConfig, SimRun, save_run, simulate
 from fuzzytrack.sim.scenarios import Scenario
 
 __all__ = [
     "ClaimCheck",
     "Comparison",
-    "ReplayResult",
     "RunSummary",
     "Trace",
     "check_claim",
     "compare_logs",
-    "nearest_letter",
-    "replay",
     "simulate_all",
     "summarise_runs",
     "trace_from_log",
@@ -100,38 +98,12 @@ class ClaimCheck:
 
 
 @dataclass(frozen=True)
-class ReplayResult:
-    """Open-loop replay of one logged run through a crisp and a fuzzy controller.
-
-    ``matrix[i, j]`` counts frames where crisp chose ``letters[i]`` and the fuzzy rates
-    were nearest to the rates of ``letters[j]`` (Euclidean in ``(left_rate, right_rate)``,
-    :class:`fuzzy.CommandRates` defaults; ``P`` only without a ball, see :func:`nearest_letter`).
-    Times are the source's frame timestamps when the log has them.  ``where`` lists, per crisp letter, the
-    number of frames that disagree and their mean ``|x_offset_px|`` and ``box_size_px``.
-    """
-
-    log: str
-    n_frames: int
-    crisp: str
-    fuzzy: str
-    letters: tuple[str, ...]
-    matrix: npt.NDArray[np.int64]
-    agreement: float
-    mean_abs_rate_diff: float
-    switches_per_s: dict[str, float]
-    rate_tv_per_s: dict[str, float]
-    where: list[dict[str, Any]]
-    disagree_x_px: npt.NDArray[np.float64] = field(repr=False)
-    disagree_box_px: npt.NDArray[np.float64] = field(repr=False)
-
-
-@dataclass(frozen=True)
 class Comparison:
     """Everything a report shows."""
 
     runs: list[RunSummary]
     claims: list[ClaimCheck]
-    replays: list[ReplayResult]
+    replays: list[LogReplay]
     traces: list[Trace]
     notes: list[str] = field(default_factory=list)
     analysis: Any = None
@@ -348,97 +320,12 @@ def _claims(summaries: Sequence[RunSummary], dt_s: float, fuzzy_names: Sequence[
     return out
 
 
-def nearest_letter(
-    left_rate: npt.ArrayLike,
-    right_rate: npt.ArrayLike,
-    *,
-    found: npt.ArrayLike | None = None,
-    rates: CommandRates | None = None,
-) -> npt.NDArray[np.str_]:
-    """The command letter whose ``(left_rate, right_rate)`` pair is nearest (Euclidean), per frame.
-
-    With ``found``, frames with a ball choose among F, S, B, L, R only: ``P`` (search)
-    means "no ball", and its clockwise spin would otherwise capture right turns.
-    """
-    cr = rates if rates is not None else CommandRates()
-    pairs = np.array([cr.of(c) for c in COMMANDS])
-    lr = np.stack([np.asarray(left_rate, dtype=float), np.asarray(right_rate, dtype=float)], axis=-1)
-    d = np.linalg.norm(lr[..., None, :] - pairs, axis=-1)
-    if found is not None:
-        ok = np.broadcast_to(np.asarray(found, dtype=bool), d.shape[:-1])
-        d = d.copy()
-        d[..., COMMANDS.index("P")] = np.where(ok, np.inf, d[..., COMMANDS.index("P")])
-    return np.asarray(np.array(COMMANDS)[np.argmin(d, axis=-1)], dtype="<U1")
-
-
-def replay(
-    trace: Trace, crisp: Controller, fuzzy: Controller, *, log: str = "", frame_width: int = 640
-) -> ReplayResult:
-    """Replay the logged detections of ``trace`` through both controllers, open loop."""
-    half = frame_width / 2.0
-    x = np.clip(trace.x_offset_px, -half, half)
-    box = np.maximum(trace.box_size_px, 0.0)
-    dc = crisp.decide_array(x, box, trace.found)
-    dfz = fuzzy.decide_array(x, box, trace.found)
-
-    def letters(d: DecisionArray) -> Any:
-        """Each frame's command letter, or the letter nearest to its rates where it has none."""
-        return np.where(
-            d.command != "", d.command, nearest_letter(d.left_rate, d.right_rate, found=trace.found)
-        )
-
-    letters_c, letters_f = letters(dc), letters(dfz)
-    idx: dict[str, int] = {c: i for i, c in enumerate(COMMANDS)}
-    matrix = np.zeros((len(COMMANDS), len(COMMANDS)), dtype=np.int64)
-    for a, b in zip(letters_c, letters_f, strict=True):
-        matrix[(idx[str(a)], idx[str(b)])] += 1
-    differ = letters_c != letters_f
-    n = len(trace.t_s)
-    duration = float(trace.t_s[-1] - trace.t_s[0]) or 1.0
-    where = []
-    for c in COMMANDS:
-        m = differ & (letters_c == c)
-        if m.any():
-            where.append(
-                {
-                    "crisp": c,
-                    "frames": int(m.sum()),
-                    "fuzzy_mostly": str(max(COMMANDS, key=lambda f: int(np.sum(m & (letters_f == f))))),
-                    "mean_abs_x_offset_px": float(np.mean(np.abs(x[m]))),
-                    "mean_box_size_px": float(np.mean(box[m])),
-                }
-            )
-    sw: dict[str, float] = {}
-    tv: dict[str, float] = {}
-    for name, d in ((crisp.name, dc), (fuzzy.name, dfz)):
-        sw[name] = float(np.count_nonzero(np.diff(motion_class(d.left_rate, d.right_rate)))) / duration
-        tv[name] = (
-            float(np.sum(np.abs(np.diff(d.left_rate))) + np.sum(np.abs(np.diff(d.right_rate)))) / duration
-        )
-    return ReplayResult(
-        log=log,
-        n_frames=n,
-        crisp=str(crisp.name),
-        fuzzy=str(fuzzy.name),
-        letters=tuple(COMMANDS),
-        matrix=matrix,
-        agreement=float(np.mean(~differ)) if n else math.nan,
-        mean_abs_rate_diff=float(
-            np.mean(np.abs(dc.left_rate - dfz.left_rate) + np.abs(dc.right_rate - dfz.right_rate)) / 2
-        ),
-        switches_per_s=sw,
-        rate_tv_per_s=tv,
-        where=where,
-        disagree_x_px=np.asarray(x[differ & trace.found], dtype=float),
-        disagree_box_px=np.asarray(box[differ & trace.found], dtype=float),
-    )
-
-
 def compare_logs(
     paths: Sequence[str | Path],
     *,
     make: Callable[[str], Controller],
     fuzzy_names: Sequence[str] = ("fuzzy", "fuzzy-fixed"),
+    replay_with: Sequence[str] = ("crisp", "fuzzy"),
 ) -> Comparison:
     """Read run logs: simulated ones give closed-loop metrics and claim checks, real ones a replay.
 
@@ -450,16 +337,22 @@ def compare_logs(
         Controller factory by name (``fuzzytrack.robot.controllers.make_controller``), for replays.
     fuzzy_names : sequence of str
         Controller names compared against ``crisp`` in the claim check.
+    replay_with : sequence of str
+        Controllers a real log is replayed through.
+
+    Notes
+    -----
+    A real log adds its trace (for the signal plots) and a replay, never a metrics row:
+    the closed-loop metrics need the ground truth it does not have.
     """
     from fuzzytrack.runlog import read_runlog
 
     summaries: list[RunSummary] = []
-    replays: list[ReplayResult] = []
+    replays: list[LogReplay] = []
     traces: list[Trace] = []
     notes: list[str] = []
     dts: list[float] = []
-    crisp: Controller | None = None
-    fuzzy: Controller | None = None
+    replayers: list[Controller] | None = None
     for p in paths:
         log = read_runlog(p)
         trace, metrics = trace_from_log(log)
@@ -469,28 +362,17 @@ def compare_logs(
             summaries.append(RunSummary(trace.scenario, trace.controller, metrics, str(p), vision))
             dts.append(float(np.median(np.diff(trace.t_s))))
             continue
-        if crisp is None:
+        if replayers is None:
             try:
-                crisp, fuzzy = make("crisp"), make("fuzzy")
+                replayers = [make(name) for name in replay_with]
             except ImportError as exc:
                 raise ValueError(
-                    f"{p}: replaying a real log needs the fuzzy controller, which is not available ({exc})"
+                    f"{p}: replaying a real log needs the controllers {', '.join(replay_with)} ({exc})"
                 ) from None
-        assert fuzzy is not None
-        replays.append(replay(trace, crisp, fuzzy, log=str(p), frame_width=log.header.frame_width))
-        m = compute_metrics(
-            trace.t_s,
-            trace.x_offset_px,
-            trace.box_size_px,
-            trace.found,
-            trace.left_rate,
-            trace.right_rate,
-            command=trace.command if (trace.command != "").all() else None,
-        )
-        summaries.append(RunSummary(trace.scenario, trace.controller, m, str(p), simulated=False))
+        replays.append(replay_log(log, replayers))
         notes.append(
-            f"{p}: real log ({log.header.controller}, {len(trace.t_s)} frames): "
-            "metrics from its detections, no ground truth"
+            f"{p}: real log ({log.header.controller}, {len(trace.t_s)} frames): replayed open loop, "
+            "no metrics row (no ground truth); `fuzzytrack compare` compares real runs closed loop"
         )
     dt = float(np.median(dts)) if dts else 1 / 30
     claims = _claims([s for s in summaries if s.simulated], dt, fuzzy_names)

@@ -17,7 +17,14 @@ import numpy as np
 from fuzzytrack.analysis.html import write_html
 from fuzzytrack.analysis.replay import CANNOT_SHOW, DIRECTIONS, LogReplay
 
-__all__ = ["ReplayReportFiles", "format_replay_table", "replay_markdown", "write_replay_report"]
+__all__ = [
+    "ReplayReportFiles",
+    "format_replay_table",
+    "plot_replays",
+    "replay_markdown",
+    "replay_sections",
+    "write_replay_report",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,14 +78,25 @@ def replay_markdown(
     replays: Sequence[LogReplay], *, title: str, plots: Sequence[Path] = (), csv_name: str = ""
 ) -> str:
     """The report's Markdown."""
-    md = [f"# {title}", "", "**What a replay cannot show.** " + CANNOT_SHOW, ""]
+    md = [f"# {title}", "", *replay_sections(replays, level=2)]
+    if plots:
+        md += ["## Plots", "", *(f"![{p.stem}]({p.name})" for p in plots), ""]
+    if csv_name:
+        md += [f"Figures with CIs: [{csv_name}]({csv_name})", ""]
+    return "\n".join(md)
+
+
+def replay_sections(replays: Sequence[LogReplay], *, level: int = 2) -> list[str]:
+    """Markdown lines of the replays: what a replay cannot show, then one section per log."""
+    h = "#" * level
+    md = ["**What a replay cannot show.** " + CANNOT_SHOW, ""]
     md += [
         "Figures in brackets are 95 % circular-block-bootstrap CIs over frames (blocks of about a second).",
         "",
     ]
     for rp in replays:
         md += [
-            f"## Replay of `{rp.log}`",
+            f"{h} Open-loop replay of `{rp.log}`",
             "",
             f"{rp.n_frames} frames, logged by `{rp.logged_controller}` (its own logged rates: rate total "
             f"variation {rp.logged_rate_tv_per_s.format('.2f')} per second).",
@@ -112,14 +130,11 @@ def replay_markdown(
             + "; ".join(f"{c.name}: {c.rate_tv_per_s.format('.2f')}" for c in rp.controllers),
             "",
         ]
-    if plots:
-        md += ["## Plots", "", *(f"![{p.stem}]({p.name})" for p in plots), ""]
-    if csv_name:
-        md += [f"Figures with CIs: [{csv_name}]({csv_name})", ""]
-    return "\n".join(md)
+    return md
 
 
-def _plot(replays: Sequence[LogReplay], path: Path) -> Path:
+def plot_replays(replays: Sequence[LogReplay], path: Path) -> Path:
+    """Per log: replayed turn rates over time and the histogram of per-frame rate differences."""
     from matplotlib.figure import Figure
 
     n = len(replays)
@@ -168,7 +183,7 @@ def write_replay_report(
     """Write the replay report into ``out_dir`` (created if missing) and return the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    plots = (_plot(replays, out / "replay.png"),)
+    plots = (plot_replays(replays, out / "replay.png"),)
     csv_path = _write_csv(replays, out / "replay.csv")
     md = replay_markdown(replays, title=title, plots=plots, csv_name=csv_path.name)
     md_path = out / "report.md"

@@ -3,7 +3,7 @@
 Plots (matplotlib, Agg): ``paths.png`` top views of robot and ball per scenario;
 ``signals.png`` x-offset and box size over time; ``rates.png`` wheel rates over time;
 ``metrics.png`` the metrics side by side; ``describing.png`` the describing-function
-analysis when present; ``replay.png`` agreement matrices of replayed real logs.
+analysis when present; ``replay.png`` replayed turn rates and rate differences of real logs.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import numpy as np
 
 from fuzzytrack.analysis.compare import Comparison, Trace
 from fuzzytrack.analysis.html import write_html
+from fuzzytrack.analysis.replayreport import plot_replays, replay_sections
 from fuzzytrack.sim.metrics import METRIC_NAMES, MetricSettings
 
 __all__ = [
@@ -106,10 +107,17 @@ def summary_json(cmp: Comparison, files: ReportFiles | None = None) -> dict[str,
         "replays": [
             {
                 "log": str(rp.log),
-                "crisp": rp.crisp,
-                "fuzzy": rp.fuzzy,
                 "frames": rp.n_frames,
-                "agreement": _json_value(float(rp.agreement)),
+                "dead_zone": rp.dead_zone,
+                "pairs": [
+                    {
+                        "a": p.a,
+                        "b": p.b,
+                        "mean_rate_diff": _json_value(float(p.mean_rate_diff.estimate)),
+                        "turn_agreement": _json_value(float(p.turn_agreement.estimate)),
+                    }
+                    for p in rp.pairs
+                ],
             }
             for rp in cmp.replays
         ],
@@ -328,36 +336,6 @@ def _plot_metrics(cmp: Comparison, path: Path) -> Path:
     return path
 
 
-def _plot_replays(cmp: Comparison, path: Path) -> Path:
-    from matplotlib.figure import Figure
-
-    n = len(cmp.replays)
-    fig = Figure(figsize=(10, 4 * n))
-    axes = fig.subplots(n, 2, squeeze=False)
-    for row, rp in enumerate(cmp.replays):
-        a0, a1 = axes[row]
-        a0.imshow(rp.matrix, cmap="Blues")
-        for i in range(len(rp.letters)):
-            for j in range(len(rp.letters)):
-                a0.text(j, i, str(rp.matrix[i, j]), ha="center", va="center", fontsize=7)
-        a0.set_xticks(range(len(rp.letters)), rp.letters)
-        a0.set_yticks(range(len(rp.letters)), rp.letters)
-        a0.set_xlabel(f"{rp.fuzzy} (nearest letter)")
-        a0.set_ylabel(rp.crisp)
-        a0.set_title(f"{Path(rp.log).name}: agreement {rp.agreement:.0%}", fontsize=9)
-        a1.scatter(rp.disagree_x_px, rp.disagree_box_px, s=4, color="tab:orange")
-        a1.axvspan(-_BANDS.centre_band_px, _BANDS.centre_band_px, color="0.9", zorder=0)
-        a1.axhspan(_BANDS.stop_min_px, _BANDS.stop_max_px, color="0.85", zorder=0)
-        a1.set_xlim(-320, 320)
-        a1.set_ylim(0, 480)
-        a1.set_xlabel("x_offset_px")
-        a1.set_ylabel("box_size_px")
-        a1.set_title("where they differ", fontsize=9)
-    _layout(fig, top=0.4)
-    fig.savefig(path, dpi=80)
-    return path
-
-
 def _write_csv(cmp: Comparison, path: Path) -> Path:
     with path.open("w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
@@ -398,7 +376,7 @@ def write_report(
     if cmp.runs:
         plots.append(_plot_metrics(cmp, out / "metrics.png"))
     if cmp.replays:
-        plots.append(_plot_replays(cmp, out / "replay.png"))
+        plots.append(plot_replays(cmp.replays, out / "replay.png"))
     if cmp.analysis is not None:
         plots.append(cmp.analysis.plot(out / "describing.png"))
     csv_path = _write_csv(cmp, out / "metrics.csv")
@@ -406,7 +384,8 @@ def write_report(
     md: list[str] = [f"# {title}", ""]
     if preamble:
         md += [preamble, ""]
-    md += ["## Metrics", "", _md_table(_headers(words=True), _rows(cmp)), ""]
+    if cmp.runs:
+        md += ["## Metrics", "", _md_table(_headers(words=True), _rows(cmp)), ""]
     if cmp.claims:
         held = sum(c.holds for c in cmp.claims)
         md += [
@@ -451,39 +430,8 @@ def write_report(
         ]
     if cmp.analysis is not None:
         md += [cmp.analysis.markdown(), ""]
-    for rp in cmp.replays:
-        md += [
-            f"## Open-loop replay of `{rp.log}`",
-            "",
-            f"{rp.n_frames} frames; {rp.crisp} and {rp.fuzzy} agree on {rp.agreement:.1%} of them "
-            "(fuzzy rates mapped to the nearest letter); "
-            f"mean |rate difference| {rp.mean_abs_rate_diff:.3f}.",
-            "",
-            "Agreement matrix (rows: crisp letter, columns: fuzzy nearest letter):",
-            "",
-            _md_table(
-                ["crisp \\ fuzzy", *rp.letters],
-                [[a, *(str(v) for v in rp.matrix[i])] for i, a in enumerate(rp.letters)],
-            ),
-            "",
-            "Where they differ: "
-            + (
-                "; ".join(
-                    f"crisp {w['crisp']}: {w['frames']} frames, fuzzy mostly {w['fuzzy_mostly']}, "
-                    f"mean |x| {w['mean_abs_x_offset_px']:.0f} px, mean box {w['mean_box_size_px']:.0f} px"
-                    for w in rp.where
-                )
-                or "nowhere"
-            ),
-            "",
-            "Smoothness on this log: "
-            + ", ".join(
-                f"{k}: {rp.switches_per_s[k]:.2f} command switches per second, "
-                f"rate total variation {rp.rate_tv_per_s[k]:.2f} per second"
-                for k in rp.switches_per_s
-            ),
-            "",
-        ]
+    if cmp.replays:
+        md += replay_sections(cmp.replays, level=2)
     if cmp.notes:
         md += ["## Notes", "", *(f"- {n}" for n in cmp.notes), ""]
     md += ["## Plots", ""]

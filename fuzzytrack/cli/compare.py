@@ -221,11 +221,6 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary_json(cmp, files)))
         return 0
     print(format_table(cmp))
-    for rp in cmp.replays:
-        print(
-            f"{rp.log}: open-loop agreement {rp.crisp}/{rp.fuzzy} {rp.agreement:.1%} "
-            f"over {rp.n_frames} frames"
-        )
     for path in files.all[1:]:
         print(f"wrote {path}")
     print(files.markdown)

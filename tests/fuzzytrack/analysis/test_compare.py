@@ -8,17 +8,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from fuzzy.crisp import CrispController
-from fuzzy.decision import CommandRates
 from fuzzytrack.analysis.compare import (
-    Trace,
     check_claim,
     compare_logs,
-    nearest_letter,
-    replay,
     simulate_all,
     summarise_runs,
 )
@@ -82,54 +77,6 @@ def test_claim_parts() -> None:
         dt_s=1 / 30,
     ).lower_rms_x
     assert check_claim("s", never, never, dt_s=1 / 30).not_slower
-
-
-def test_nearest_letter_maps_each_command_to_itself() -> None:
-    rates = CommandRates()
-    for letter in "PFSBLR":
-        left, right = rates.of(letter)  # type: ignore[arg-type]
-        assert str(nearest_letter(left, right)) == letter
-    assert list(nearest_letter([0.6, -0.45], [0.65, -0.5])) == ["F", "B"]
-    # A gentle right turn is nearest to P's spin, but P means "no ball".
-    assert str(nearest_letter(0.3, -0.25)) == "P"
-    assert str(nearest_letter(0.3, -0.25, found=True)) == "R"
-
-
-def _trace(x: np.ndarray, box: np.ndarray, found: np.ndarray) -> Trace:
-    n = len(x)
-    nan = np.full(n, np.nan)
-    return Trace(
-        "real",
-        "crisp",
-        np.arange(n) / 30,
-        nan,
-        nan,
-        nan,
-        nan,
-        found,
-        x,
-        box,
-        np.zeros(n),
-        np.zeros(n),
-        np.full(n, "S"),
-        False,
-    )
-
-
-def test_replay_agreement_matrix() -> None:
-    x = np.array([0.0, -100.0, 100.0, 0.0, 0.0, 0.0])
-    box = np.array([50.0, 50.0, 50.0, 136.0, 250.0, 0.0])
-    found = np.array([True, True, True, True, True, False])
-    same = replay(_trace(x, box, found), CrispController(), CrispController(name="crisp2"))
-    assert same.agreement == 1.0 and same.matrix.trace() == 6
-    # A crisp rule with a wider forward band: it says F where the paper says L and R.
-    wide = CrispController(centre_band_px=150.0, name="wide")
-    r = replay(_trace(x, box, found), CrispController(), wide)
-    assert r.agreement == pytest.approx(4 / 6)
-    i = r.letters.index
-    assert r.matrix[i("L"), i("F")] == 1 and r.matrix[i("R"), i("F")] == 1
-    assert {w["crisp"] for w in r.where} == {"L", "R"}
-    assert r.switches_per_s["crisp"] > 0
 
 
 def _real_log(path: Path) -> Path:
@@ -214,12 +161,19 @@ def test_report_files_and_contents(sim_runs, tmp_path: Path) -> None:  # type: i
 def test_compare_logs_replays_real_logs(tmp_path: Path) -> None:
     real = _real_log(tmp_path / "real.jsonl")
     wide = CrispController(centre_band_px=120.0, name="wide")
-    cmp = compare_logs([real], make=lambda name: CrispController() if name == "crisp" else wide)
+    cmp = compare_logs(
+        [real],
+        make=lambda name: CrispController() if name == "crisp" else wide,
+        replay_with=("crisp", "wide"),
+    )
     assert len(cmp.replays) == 1 and not cmp.claims
-    rp = cmp.replays[0]
-    assert rp.n_frames == 60 and 0.3 < rp.agreement < 1.0
-    assert int(rp.matrix.sum()) == 60
-    assert cmp.runs[0].simulated is False and math.isnan(cmp.runs[0].metrics.min_distance_m)
+    (pair,) = cmp.replays[0].pairs
+    assert cmp.replays[0].n_frames == 60 and 0.3 < pair.turn_agreement.estimate < 1.0
+    assert int(pair.directions.sum()) == 60
+    # A real log has no ground truth: no metrics row (no distance, no collision), only its trace.
+    assert not cmp.runs and len(cmp.traces) == 1
+    md = write_report(cmp, tmp_path / "rep").markdown.read_text()
+    assert "collision" not in md and "What a replay cannot show" in md
 
 
 def test_compare_cli_simulated_and_real(sim_runs, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
