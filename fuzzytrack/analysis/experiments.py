@@ -199,10 +199,11 @@ def plan_chunks(
     parts_r = [[r] for r in rendered]
     fams = tuple(chosen)
     out: list[Chunk] = []
-    # With a firmware, every controller also runs through it, labelled "NAME@FIRMWARE".
+    # With a firmware, every controller also runs through it, labelled "NAME+FIRMWARE"
+    # (not "@": that names a controller's own file).
     loops = [("", label, factory) for label, factory in controllers.items()]
     if firmware:
-        loops += [(firmware, f"{label}@{firmware}", factory) for label, factory in controllers.items()]
+        loops += [(firmware, f"{label}+{firmware}", factory) for label, factory in controllers.items()]
     for fw, label, factory in loops:
         fp = factory.fingerprint() if isinstance(factory, ControllerFactory) else label
         for part, is_rendered in [*((p, False) for p in parts), *((p, True) for p in parts_r)]:
@@ -279,9 +280,17 @@ _FIRMWARE: dict[str, Any] = {}
 
 
 def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[Any]) -> list[dict[str, Any]]:
-    """Rows of a chunk run through the firmware in the loop, one run at a time."""
+    """Rows of a chunk run through the firmware in the loop, one run at a time.
+
+    The chip's own controllers (measurement frames) run its built-in tables, so a
+    controller built from its own rule file sends its decisions as rate frames instead.
+    """
     from fuzzytrack.analysis.metrics import task_metrics_of_run
-    from fuzzytrack.sim.firmware_loop import open_firmware, simulate_firmware
+    from fuzzytrack.sim.firmware_loop import FirmwareLoopConfig, open_firmware, simulate_firmware
+
+    f = chunk.factory
+    own_rules = isinstance(f, ControllerFactory) and f.rules is not None and f.name != "crisp"
+    loop = FirmwareLoopConfig(on_chip=False if own_rules else None)
 
     fw = _FIRMWARE.get(chunk.firmware)
     if fw is None:
@@ -289,7 +298,7 @@ def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[A
     settings = TaskSettings.for_config(config)
     rows = []
     for (fi, seed), sc in zip(chunk.runs, scenarios, strict=True):
-        fl = simulate_firmware(sc, ctl, fw, config=config)
+        fl = simulate_firmware(sc, ctl, fw, config=config, loop=loop)
         row: dict[str, Any] = {
             "family": chunk.families[fi].name,
             "split": chunk.split,
@@ -495,7 +504,7 @@ def evaluate(
         tqdm bar on stderr (runs done, rate, ETA).
     firmware : str, optional
         ``"host"``: every controller also runs with the firmware in the loop
-        (:mod:`fuzzytrack.sim.firmware_loop`), its rows labelled ``NAME@host``.
+        (:mod:`fuzzytrack.sim.firmware_loop`), its rows labelled ``NAME+host``.
     """
     from tqdm import tqdm
 

@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     r.add_argument(
         "--firmware",
         choices=("host", "gpsim"),
-        help="also run every controller with the firmware in the loop (rows NAME@host); "
+        help="also run every controller with the firmware in the loop (rows NAME+host); "
         "host: the portable firmware built for the host",
     )
     r.add_argument("--target", metavar="CHIP", help="PIC target of the gpsim loop: 16f877a or 18f4550")
@@ -154,12 +154,12 @@ def _run(args: argparse.Namespace) -> int:
     }
     if args.firmware:
         meta["firmware"] = (
-            f"{args.firmware}: every controller also through the firmware (NAME@{args.firmware})"
+            f"{args.firmware}: every controller also through the firmware (NAME+{args.firmware})"
         )
     tmp = out / ".experiment.json.tmp"
     tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
     tmp.replace(out / "experiment.json")
-    labels = [*controllers, *(f"{n}@{args.firmware}" for n in controllers if args.firmware)]
+    labels = [*controllers, *(f"{n}+{args.firmware}" for n in controllers if args.firmware)]
     rep = build_report(res.rows, out, meta=meta, controllers=labels)
     wall = time.perf_counter() - t0
     print(

@@ -419,7 +419,7 @@ def simulate_firmware(
     proj = project_ball(cfg.camera, out["x"], out["y"], out["th"], bx, by)
     run = SimRun(
         scenario=scenario.name,
-        controller=f"{controller.name}@{firmware.name}",
+        controller=f"{controller.name}+{firmware.name}",
         seed=scenario.seed,
         dt_s=cfg.dt_s,
         t_s=t,

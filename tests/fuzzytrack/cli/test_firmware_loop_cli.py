@@ -53,11 +53,11 @@ def test_firmware_host_adds_rows_beside_the_python_loop(tmp_path: Path) -> None:
     with (out / "runs.csv").open(newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
     by = {(r["controller"], r["seed"]): r for r in rows}
-    assert {c for c, _ in by} == {"fuzzy-fixed", "fuzzy-fixed@host"}
+    assert {c for c, _ in by} == {"fuzzy-fixed", "fuzzy-fixed+host"}
     for (c, seed), r in by.items():
         if c == "fuzzy-fixed":
-            twin = by[("fuzzy-fixed@host", seed)]
+            twin = by[("fuzzy-fixed+host", seed)]
             # Same seeds and errors, different wheels: close, not equal (the wire, the chip's ticks).
             assert twin["rms_bearing_deg"] != r["rms_bearing_deg"]
             assert abs(float(twin["fraction_in_zone"]) - float(r["fraction_in_zone"])) < 0.1
-    assert "fuzzy-fixed@host" in (out / "report.md").read_text(encoding="utf-8")
+    assert "fuzzy-fixed+host" in (out / "report.md").read_text(encoding="utf-8")

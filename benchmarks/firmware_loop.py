@@ -1,0 +1,88 @@
+"""Firmware-in-the-loop speed: the host-built firmware loop against the Python loop, in one run.
+
+    .venv/bin/python benchmarks/firmware_loop.py [--controller fuzzy-fixed] [--repeat 1] [--json]
+
+Every named (vision-free) scenario once through
+
+* the Python reference loop, :func:`fuzzytrack.sim.simulate` (python-control);
+* the batched Python loop, :func:`fuzzytrack.sim.batch.simulate_batch` (all scenarios at once,
+  each stepped for the longest one's frames);
+* the firmware loop, :func:`fuzzytrack.sim.firmware_loop.simulate_firmware` with the host
+  build (``libfwhost``): measurement frames at 9600 baud, the chip's 5 kHz tick, step
+  counters read every 2 ms.
+
+Each reports simulated seconds per CPU second of this process (``time.process_time``: per
+core, whatever else the machine does) and the firmware loop's ratio to each Python loop.
+The load average is printed beside the figures; ``--json`` prints one JSON object last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+
+from fuzzytrack.robot.backends.host import HostFirmware  # noqa: E402
+from fuzzytrack.robot.controllers import make_controller  # noqa: E402
+from fuzzytrack.sim import load_scenarios, simulate  # noqa: E402
+from fuzzytrack.sim.batch import frame_count, simulate_batch  # noqa: E402
+from fuzzytrack.sim.families import load_spec  # noqa: E402
+from fuzzytrack.sim.firmware_loop import simulate_firmware  # noqa: E402
+from fuzzytrack.sim.variants import sim_config  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("--controller", default="fuzzy-fixed", help="controller (default: %(default)s)")
+    ap.add_argument("--repeat", type=int, default=1, help="passes over the named scenarios")
+    ap.add_argument("--json", action="store_true", help="print one JSON object last")
+    args = ap.parse_args()
+    spec = load_spec()
+    config = sim_config(spec.plant, spec.dropout)
+    named = [s for s in load_scenarios().values() if not s.vision]
+    ctl = make_controller(args.controller)
+    fw = HostFirmware()
+    sim_s = args.repeat * sum(s.duration_s for s in named)
+    load0 = os.getloadavg()
+
+    def timed(fn: object) -> float:
+        t0 = time.process_time()
+        for _ in range(args.repeat):
+            fn()  # type: ignore[operator]
+        return time.process_time() - t0
+
+    ref = timed(lambda: [simulate(s, ctl, config=config) for s in named])
+    n_max = max(frame_count(s.duration_s, config.dt_s) for s in named)
+    bat = timed(lambda: simulate_batch(named, ctl, config=config, n_frames=n_max))
+    bat_s = args.repeat * len(named) * (n_max - 1) * config.dt_s  # every run steps the longest's frames
+    fwl = timed(lambda: [simulate_firmware(s, ctl, fw, config=config) for s in named])
+    out = {
+        "controller": args.controller,
+        "scenarios": len(named),
+        "simulated_s": sim_s,
+        "reference_x_realtime": sim_s / ref,
+        "batched_x_realtime": bat_s / bat,
+        "firmware_host_x_realtime": sim_s / fwl,
+        "firmware_vs_reference": ref / fwl,
+        "firmware_vs_batched": (sim_s / fwl) / (bat_s / bat),
+        "load_average": [*load0, *os.getloadavg()],
+    }
+    print(f"{len(named)} named scenarios, {sim_s:.0f} simulated s, controller {args.controller}")
+    print(f"  python reference loop : {out['reference_x_realtime']:7.1f}x real time per core")
+    print(f"  python batched loop   : {out['batched_x_realtime']:7.1f}x real time per core")
+    print(
+        f"  host firmware loop    : {out['firmware_host_x_realtime']:7.1f}x real time per core "
+        f"({out['firmware_vs_reference']:.2f}x the reference, {out['firmware_vs_batched']:.3f}x the batched)"
+    )
+    print(f"  load average before {load0[0]:.1f}, after {os.getloadavg()[0]:.1f} (2 cores)")
+    if args.json:
+        print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
