@@ -87,7 +87,8 @@ def test_installed_demo_runs(installed: Path, tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().splitlines()[-1] == str(Path("demo") / "report.md")
     assert (tmp_path / "demo" / "report.html").stat().st_size > 10_000
-    assert "holds on" in r.stdout
+    assert r.stdout.startswith("scenario") and "wrote demo/report.html" in r.stdout
+    assert len(list((tmp_path / "demo" / "runs").glob("*.jsonl"))) >= 14  # every scenario, 2+ controllers
 
 
 def test_installed_notebooks_are_found(installed: Path, tmp_path: Path) -> None:
