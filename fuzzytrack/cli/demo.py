@@ -83,6 +83,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     )
     p.add_argument("--no-vision", action="store_true", help="skip the vision-in-the-loop scenarios")
     p.add_argument("--no-analysis", action="store_true", help="skip the describing-function analysis")
+    p.add_argument(
+        "--firmware",
+        choices=("host", "gpsim"),
+        help="the experiment also runs every controller with the firmware in the loop (NAME+host)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
         "--clean", action="store_true", help="remove the run logs and report of an earlier run in --out first"
@@ -134,6 +139,11 @@ def run(args: argparse.Namespace) -> int:
             chosen = [s for s in chosen if not s.vision]
     if not chosen or not controllers:
         raise ValueError("nothing to run: no scenario or no controller left")
+    if args.firmware:
+        from fuzzytrack.sim.firmware_loop import check_firmware_choice, open_firmware
+
+        check_firmware_choice(args.firmware, [c.name for c in controllers])
+        open_firmware(args.firmware, needs_tables=any(c.name == "fuzzy-fixed" for c in controllers))
     # After the cheap checks of the arguments, before any simulation.
     out = prepare_run_dir(args.out, clean=args.clean, command="demo")
     config = SimConfig()
@@ -223,8 +233,10 @@ def _experiment(
         workers=args.workers,
         out_dir=folder,
         progress=not args.quiet,
+        firmware=args.firmware,
     )
     write_csv_atomic(folder / "runs.csv", RUN_COLUMNS, res.rows)
+    loops = [f"{n}+{args.firmware}" for n in wanted] if args.firmware else []
     meta = {
         "spec": "the packaged default (fuzzytrack/sim/data/experiment.toml)",
         "split": args.split,
@@ -237,7 +249,7 @@ def _experiment(
         "runs": f"{len(res.rows)} ({res.simulated_s:.0f} simulated s in {res.wall_s:.1f} s wall)",
     }
     rep = build_report(
-        res.rows, folder, meta=meta, title="fuzzytrack demo: the experiment", controllers=wanted
+        res.rows, folder, meta=meta, title="fuzzytrack demo: the experiment", controllers=[*wanted, *loops]
     )
     base = wanted[0]
     lines: list[str] = []
@@ -250,7 +262,9 @@ def _experiment(
         "every metric: [experiment/report.md](experiment/report.md).",
         "",
     ]
-    for other in wanted[1:]:
+    pairs = [(other, base) for other in wanted[1:]]
+    pairs += [(f"{n}+{args.firmware}", n) for n in wanted if args.firmware]  # firmware vs Python loop
+    for other, base in pairs:
         head = (
             f"{other} - {base}, median paired difference [95 % CI], Holm-adjusted p "
             f"({args.split} split, {args.seeds} seeds):"
@@ -271,7 +285,7 @@ def _experiment(
             )
             md.append(f"| {p.family} | {p.metric} | {p.median_diff:+.3f} {ci} | {p.p_holm:.2g} | {p.n} |")
         md.append("")
-    if len(wanted) < 2:
+    if not pairs:
         lines.append("(one controller: no paired comparison)")
     wrote = [str(p) for p in (folder / "runs.csv", rep.summary_csv, rep.paired_csv, rep.markdown, rep.html)]
     data: dict[str, Any] = {

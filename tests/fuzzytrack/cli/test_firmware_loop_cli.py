@@ -61,3 +61,12 @@ def test_firmware_host_adds_rows_beside_the_python_loop(tmp_path: Path) -> None:
             assert twin["rms_bearing_deg"] != r["rms_bearing_deg"]
             assert abs(float(twin["fraction_in_zone"]) - float(r["fraction_in_zone"])) < 0.1
     assert "fuzzy-fixed+host" in (out / "report.md").read_text(encoding="utf-8")
+
+
+def test_demo_firmware_gpsim_with_a_controller_the_chip_does_not_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["demo", "--out", str(tmp_path / "d"), "--controller", "fuzzy", "--firmware", "gpsim", "--quiet"]
+    assert main(argv) != 0
+    assert "the chip does not run fuzzy" in _err_line(capsys)
+    assert not (tmp_path / "d").exists()  # refused before any output
