@@ -48,6 +48,7 @@ from fuzzytrack.analysis.metrics import TASK_METRICS, TaskSettings, task_metrics
 from fuzzytrack.sim.batch import frame_count, simulate_batch
 from fuzzytrack.sim.dropout import DropoutModel
 from fuzzytrack.sim.families import ExperimentSpec, Family
+from fuzzytrack.sim.firmware_loop import WireFaults
 from fuzzytrack.sim.variants import sim_config
 
 __all__ = [
@@ -135,6 +136,7 @@ class Chunk:
     dropout: DropoutModel
     vision: bool
     firmware: str = ""  # "host": through the firmware in the loop (fuzzytrack.sim.firmware_loop)
+    wire_faults: WireFaults | None = None  # faults on the firmware loop's wire
 
     @property
     def chunk_id(self) -> str:
@@ -150,6 +152,7 @@ class Chunk:
                 self.dropout,
                 self.vision,
                 *((self.firmware,) if self.firmware else ()),
+                *((self.wire_faults,) if self.wire_faults is not None else ()),
             )
         )
         return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
@@ -167,6 +170,7 @@ def plan_chunks(
     families: Sequence[str] | None = None,
     batch: int = DEFAULT_BATCH,
     firmware: str | None = None,
+    wire_faults: WireFaults | None = None,
 ) -> list[Chunk]:
     """The chunks of an experiment.
 
@@ -223,6 +227,7 @@ def plan_chunks(
                     model,
                     is_rendered,
                     fw,
+                    wire_faults if fw else None,
                 )
             )
     return out
@@ -290,7 +295,8 @@ def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[A
 
     f = chunk.factory
     own_rules = isinstance(f, ControllerFactory) and f.rules is not None and f.name != "crisp"
-    loop = FirmwareLoopConfig(on_chip=False if own_rules else None)
+    faults = chunk.wire_faults if chunk.wire_faults is not None else WireFaults()
+    loop = FirmwareLoopConfig(on_chip=False if own_rules else None, faults=faults)
 
     fw = _FIRMWARE.get(chunk.firmware)
     if fw is None:
@@ -471,6 +477,7 @@ def evaluate(
     out_dir: str | Path | None = None,
     progress: bool = True,
     firmware: str | None = None,
+    wire_faults: WireFaults | None = None,
 ) -> ExperimentResult:
     """Run an experiment and return its runs table (see the module notes).
 
@@ -505,6 +512,8 @@ def evaluate(
     firmware : str, optional
         ``"host"``: every controller also runs with the firmware in the loop
         (:mod:`fuzzytrack.sim.firmware_loop`), its rows labelled ``NAME+host``.
+    wire_faults : WireFaults, optional
+        Faults on the firmware loop's wire (dropped or corrupted bytes, a link cut).
     """
     from tqdm import tqdm
 
@@ -519,6 +528,7 @@ def evaluate(
         families=families,
         batch=batch,
         firmware=firmware,
+        wire_faults=wire_faults,
     )
     t0 = time.perf_counter()
     results: list[list[dict[str, Any]] | None] = [None] * len(chunks)

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from fuzzytrack.sim.firmware_loop import WireFaults
 
 __all__ = ["register", "run"]
 
@@ -64,6 +68,21 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
         "host: the portable firmware built for the host",
     )
     r.add_argument("--target", metavar="CHIP", help="PIC target of the gpsim loop: 16f877a or 18f4550")
+    r.add_argument(
+        "--wire-drop", type=float, default=0.0, metavar="RATE", help="firmware loop: drop host bytes at RATE"
+    )
+    r.add_argument(
+        "--wire-corrupt",
+        type=float,
+        default=0.0,
+        metavar="RATE",
+        help="firmware loop: flip one bit of host bytes at RATE",
+    )
+    r.add_argument(
+        "--link-cut",
+        metavar="START_S:LEN_S",
+        help="firmware loop: cut the link both ways for LEN_S from START_S",
+    )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=run)
     rep = acts.add_parser("report", help="rebuild summary.csv, paired.csv and the report from DIR/runs.csv")
@@ -119,6 +138,7 @@ def _run(args: argparse.Namespace) -> int:
         open_firmware(args.firmware, needs_tables="fuzzy-fixed" in names)  # builds libfwhost once
     elif args.target:
         raise ValueError("--target applies to --firmware gpsim only")
+    faults = _wire_faults(args)
     out = Path(args.out)
     t0 = time.perf_counter()
     res = evaluate(
@@ -136,6 +156,7 @@ def _run(args: argparse.Namespace) -> int:
         out_dir=out,
         progress=not args.quiet,
         firmware=args.firmware,
+        wire_faults=faults,
     )
     write_csv_atomic(out / "runs.csv", RUN_COLUMNS, res.rows)
     meta = {
@@ -152,6 +173,8 @@ def _run(args: argparse.Namespace) -> int:
         "executor": args.executor,
         "runs": len(res.rows),
     }
+    if faults is not None:
+        meta["wire faults"] = str(faults)
     if args.firmware:
         meta["firmware"] = (
             f"{args.firmware}: every controller also through the firmware (NAME+{args.firmware})"
@@ -170,6 +193,26 @@ def _run(args: argparse.Namespace) -> int:
     )
     print(rep.markdown)
     return 0
+
+
+def _wire_faults(args: argparse.Namespace) -> WireFaults | None:
+    """The ``--wire-*`` / ``--link-cut`` options as a WireFaults, None when none is given."""
+    from fuzzytrack.sim.firmware_loop import WireFaults
+
+    if not (args.wire_drop or args.wire_corrupt or args.link_cut):
+        return None
+    if not args.firmware:
+        raise ValueError("--wire-drop, --wire-corrupt and --link-cut apply to --firmware only")
+    start, length = None, 0.0
+    if args.link_cut:
+        try:
+            a, b = args.link_cut.split(":")
+            start, length = float(a), float(b)
+        except ValueError:
+            raise ValueError(f"--link-cut must be START_S:LEN_S (e.g. 5:1), got {args.link_cut!r}") from None
+    return WireFaults(
+        drop_rate=args.wire_drop, corrupt_rate=args.wire_corrupt, cut_start_s=start, cut_s=length
+    )
 
 
 def _fit(args: argparse.Namespace) -> int:

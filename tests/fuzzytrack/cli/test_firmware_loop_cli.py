@@ -70,3 +70,27 @@ def test_demo_firmware_gpsim_with_a_controller_the_chip_does_not_run(
     assert main(argv) != 0
     assert "the chip does not run fuzzy" in _err_line(capsys)
     assert not (tmp_path / "d").exists()  # refused before any output
+
+
+def test_link_cut_in_the_experiment_shows_in_the_firmware_rows_only(tmp_path: Path) -> None:
+    out = tmp_path / "cut"
+    argv = ["experiment", "run", "default", "--out", str(out), "--seeds", "2", "--workers", "1", "--quiet"]
+    argv += ["--family", "named/static_off_centre", "--controller", "fuzzy-fixed", "--firmware", "host"]
+    assert main([*argv, "--link-cut", "1:6"]) == 0
+    with (out / "runs.csv").open(newline="", encoding="utf-8") as f:
+        rows = {(r["controller"], r["seed"]): r for r in csv.DictReader(f)}
+    for (c, seed), r in rows.items():
+        if c == "fuzzy-fixed":
+            cut = rows[("fuzzy-fixed+host", seed)]
+            # Stopped by the watchdog 0.5 s into a 6 s cut: the robot reaches the ball later.
+            assert float(cut["time_to_success_s"] or "inf") > float(r["time_to_success_s"]) + 2.0
+
+
+def test_wire_faults_need_the_firmware_and_a_well_formed_cut(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["experiment", "run", "default", "--out", str(tmp_path / "o"), "--controller", "crisp"]
+    assert main([*argv, "--wire-drop", "0.1"]) != 0
+    assert "apply to --firmware only" in _err_line(capsys)
+    assert main([*argv, "--firmware", "host", "--link-cut", "5"]) != 0
+    assert "--link-cut must be START_S:LEN_S" in _err_line(capsys)
