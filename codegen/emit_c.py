@@ -43,7 +43,7 @@ from codegen.report import ErrorReport
 from codegen.tables import TableSet
 from fuzzy.version import fuzzytrack_version
 
-__all__ = ["CSources", "emit_c", "generator_version", "mirror_sources", "write_c"]
+__all__ = ["CSources", "comment_text", "emit_c", "generator_version", "mirror_sources", "write_c"]
 
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -136,7 +136,7 @@ def _block_bytes(axis: Axis) -> list[int]:
 def _format_table(values: np.ndarray, row_comments: Sequence[str], indent: str = "    ") -> str:
     rows = []
     for r, comment in zip(values, row_comments, strict=True):
-        rows.append(f"{indent}{', '.join(f'{int(x):3d}' for x in r)}, /* {comment} */")
+        rows.append(f"{indent}{', '.join(f'{int(x):3d}' for x in r)}, /* {comment_text(comment)} */")
     return "\n".join(rows)
 
 
@@ -175,8 +175,31 @@ def _banner(tables: TableSet, file_name: str, report: ErrorReport | None, comman
                 f"Error vs the rule base over all 65536 codes: {o.name} max {o.max_error:.6g} "
                 f"({o.max_error_pct:.3f} % of range), rms {o.rms_error:.6g} ({o.rms_error_pct:.3f} %)"
             )
-    body = "\n".join(f" * {ln}".rstrip() for ln in lines)
+    # Every banner line carries text from the rule file (names, its path, the command line).
+    body = "\n".join(f" * {comment_text(ln)}".rstrip() for ln in lines)
     return f"/*\n{body}\n */\n"
+
+
+def comment_text(text: str) -> str:
+    """``text`` made safe inside a C block comment: it cannot end the comment or open another.
+
+    A rule file's names reach the generated C only inside comments (code uses
+    :func:`codegen.fixedpoint.c_identifier`), so a name such as ``x */ int injected = 1; /*``
+    must not close the comment: ``*/`` and ``/*`` get a space between the two characters,
+    and characters outside printable ASCII (newlines, NUL, non-ASCII, which SDCC and XC8 may
+    reject) are written as ``\\xNN``/``\\uNNNN`` escapes.
+
+    Parameters
+    ----------
+    text : str
+        Any text.
+    """
+    out = "".join(
+        ch if " " <= ch <= "~" else (f"\\x{ord(ch):02x}" if ord(ch) < 0x100 else f"\\u{ord(ch):04x}")
+        for ch in text
+    )
+    out = re.sub(r"\*(?=/)", "* ", out)
+    return re.sub(r"/(?=\*)", "/ ", out)
 
 
 def _hw_condition(prefix: str) -> str:
@@ -509,7 +532,8 @@ def emit_c(
         if axis.uniform_shift is None:
             name = f"{prefix}_{q.inputs[ax_i].c_name[:-2]}_blocks"
             c += [
-                f"/* {q.inputs[ax_i].name}: per 32-code block, (first node << 2) | (span shift - 2). */",
+                f"/* {comment_text(q.inputs[ax_i].name)}: per 32-code block, "
+                "(first node << 2) | (span shift - 2). */",
                 f"static const uint8_t {name}[{len(_block_bytes(axis))}] = {{",
                 "    " + ", ".join(f"{b:3d}" for b in _block_bytes(axis)),
                 "};",
@@ -520,7 +544,8 @@ def emit_c(
     tname = {qo.name: f"{prefix}_{qo.c_name[:-2]}_nodes" for qo in q.outputs}
     for qo in stored:
         c += [
-            f"/* {qo.name} nodes + {NODE_BIAS}, [{q0.c_name[:-2]} node][{q.inputs[1].c_name[:-2]} node]. */",
+            f"/* {comment_text(qo.name)} nodes + {NODE_BIAS}, "
+            f"[{q0.c_name[:-2]} node][{q.inputs[1].c_name[:-2]} node]. */",
             f"static const uint8_t {tname[qo.name]}[{n0 * n1}] = {{",
             _format_table(tables.nodes[qo.name] + NODE_BIAS, row_comments),
             "};",
@@ -528,7 +553,8 @@ def emit_c(
         ]
     for b, a in mirrors.items():
         c += [
-            f"/* {b} is {a} mirrored in {q0.name}: node [i][j] of {b} is node [{n0 - 1} - i][j] of",
+            f"/* {comment_text(b)} is {comment_text(a)} mirrored in {comment_text(q0.name)}: "
+            f"node [i][j] of {comment_text(b)} is node [{n0 - 1} - i][j] of",
             f" * {tname[a]}, which is read with its rows reversed (not stored twice). */",
             "",
         ]
@@ -584,14 +610,14 @@ def emit_c(
         out = f"{prefix}_out_q[{out_index[qo.name]}]"
         if src:
             c += [
-                f"    /* {qo.name}: rows {n0 - 1} - i0 (weight 16 - f0) and {n0 - 2} - i0 "
+                f"    /* {comment_text(qo.name)}: rows {n0 - 1} - i0 (weight 16 - f0) and {n0 - 2} - i0 "
                 f"(weight f0) of {t} */",
                 f"    {prefix}_ka = {mirrored_k};",
                 f"    {prefix}_kb = (uint16_t)({prefix}_ka - {n1}u);",
             ]
         else:
             c += [
-                f"    /* {qo.name}: rows i0 (weight 16 - f0) and i0 + 1 (weight f0) */",
+                f"    /* {comment_text(qo.name)}: rows i0 (weight 16 - f0) and i0 + 1 (weight f0) */",
                 f"    {prefix}_ka = k;",
                 f"    {prefix}_kb = (uint16_t)(k + {n1}u);",
             ]
@@ -613,11 +639,15 @@ def emit_c(
 
 
 def write_c(sources: CSources, out_dir: str | Path) -> tuple[Path, Path]:
-    """Write both files into ``out_dir`` (created if needed); returns their paths."""
+    """Write both files into ``out_dir`` (created if needed); returns their paths.
+
+    Both are written to temporary files first and renamed only when both are complete
+    (:func:`fuzzy.atomic.write_texts_atomic`), so a failed write keeps the old pair.
+    """
+    from fuzzy.atomic import write_texts_atomic
+
     d = Path(out_dir)
-    d.mkdir(parents=True, exist_ok=True)
     hp = d / sources.header_name
     cp = d / sources.source_name
-    hp.write_text(sources.header, encoding="utf-8")
-    cp.write_text(sources.source, encoding="utf-8")
+    write_texts_atomic({hp: sources.header, cp: sources.source})
     return hp, cp

@@ -15,6 +15,7 @@ from codegen.report import ErrorReport, error_report, plot_errors
 from codegen.search import refine_grid
 from codegen.source import RuleBase, load_rules
 from codegen.tables import RuleSource, Sampled, TableSet, build_tables, sample_rule_base
+from fuzzy.atomic import write_text_atomic
 
 __all__ = [
     "CANDIDATE_SIZES",
@@ -240,6 +241,6 @@ def generate(
         files.append(plot_errors(tables, smp, out / "error_heatmap.png"))
     summary = report_json(tables, rep, baseline, [p.name for p in files] + ["report.json"])
     rp = out / "report.json"
-    rp.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text_atomic(rp, json.dumps(summary, indent=2) + "\n")
     files.append(rp)
     return Generated(tables, rep, baseline, sources, tuple(files), summary)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from codegen.tables import Sampled, TableSet
+from fuzzy.atomic import atomic_output
 
 __all__ = ["ErrorReport", "OutputError", "WorstPoint", "error_report", "plot_errors"]
 
@@ -154,6 +155,6 @@ def plot_errors(tables: TableSet, sampled: Sampled, path: str | Path) -> Path:
     fig.suptitle(f"{tables.grid.label} {tables.method}, {tables.table_bytes} table bytes", fontsize=10)
     fig.tight_layout()
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=80)
+    with atomic_output(out) as tmp:
+        fig.savefig(tmp, dpi=80)
     return out

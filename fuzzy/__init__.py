@@ -25,7 +25,7 @@ from fuzzy.decision import COMMANDS, Command, CommandRates, Decision, DecisionAr
 from fuzzy.defuzz import Defuzzifier
 from fuzzy.errors import NoRuleFiredError, RuleFileError
 from fuzzy.fuzzycontroller import FuzzyController
-from fuzzy.io import Conversion, convert, default_rules_path, dumps, load, loads, save
+from fuzzy.io import Conversion, Reading, convert, default_rules_path, dumps, load, loads, read, save
 from fuzzy.model import (
     Conclusion,
     Connective,
@@ -58,6 +58,7 @@ __all__ = [
     "NoRuleFiredError",
     "OutputVariable",
     "Proposition",
+    "Reading",
     "Rule",
     "RuleBlock",
     "RuleFileError",
@@ -68,5 +69,6 @@ __all__ = [
     "from_skfuzzy",
     "load",
     "loads",
+    "read",
     "save",
 ]

@@ -8,6 +8,12 @@ between engines, so fuzzytrack makes them explicit per output (:class:`Defuzzifi
   ``max`` inclusive, ``numpy.linspace(min, max, resolution)``; MATLAB uses 101.
 * ``sampling="midpoints"`` (fuzzylite, ``.fll``/``.fcl``): ``resolution`` midpoints
   ``min + (i + 0.5) (max - min) / resolution`` for ``i = 0 .. resolution - 1``.
+* ``sampling="left"`` (jFuzzyLogic's ``DefuzzifierContinuous``, ``.fcl`` files in its
+  dialect): ``resolution`` points ``min + i (max - min) / resolution`` for
+  ``i = 0 .. resolution - 1`` (``min`` included, ``max`` not); jFuzzyLogic uses 1,000.
+
+``resolution`` is at most :data:`MAX_RESOLUTION` (a rule file asking for more is refused:
+the sampled path holds ``resolution`` samples per evaluated point).
 
 The discrete centroid is ``sum(y mu(y)) / sum(mu(y))`` in both.  The other methods also
 follow their source: with ``endpoints`` (MATLAB's ``defuzz``) the bisector is the first
@@ -41,6 +47,7 @@ import numpy.typing as npt
 __all__ = [
     "FUZZYLITE_MACHEPS",
     "INTEGRAL_METHODS",
+    "MAX_RESOLUTION",
     "WEIGHTED_METHODS",
     "Defuzzifier",
     "Sampling",
@@ -50,10 +57,15 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
-Sampling = Literal["endpoints", "midpoints", "skfuzzy"]
+Sampling = Literal["endpoints", "midpoints", "skfuzzy", "left"]
+SAMPLINGS: Final[tuple[str, ...]] = ("endpoints", "midpoints", "skfuzzy", "left")
 
 INTEGRAL_METHODS: Final[tuple[str, ...]] = ("centroid", "bisector", "mom", "som", "lom")
 WEIGHTED_METHODS: Final[tuple[str, ...]] = ("wtaver", "wtsum")
+
+#: Largest number of output samples a defuzzifier may ask for (MATLAB uses 101, fuzzylite
+#: 100 or 1,000, jFuzzyLogic 1,000); beyond it memory, not accuracy, is what grows.
+MAX_RESOLUTION: Final[int] = 10_000
 
 #: fuzzylite compares floating-point values within this tolerance (``fl::fuzzylite::macheps``).
 FUZZYLITE_MACHEPS: Final[float] = 1e-6
@@ -69,7 +81,7 @@ class Defuzzifier:
         One of :data:`INTEGRAL_METHODS` or :data:`WEIGHTED_METHODS`.
     resolution : int
         Number of sample points of the output universe (integral methods only).
-    sampling : {'endpoints', 'midpoints', 'skfuzzy'}
+    sampling : {'endpoints', 'midpoints', 'skfuzzy', 'left'}
         Where the samples lie and how they are integrated (see the module docstring).
     """
 
@@ -83,10 +95,17 @@ class Defuzzifier:
                 f"unknown defuzzifier {self.method!r}; expected one of "
                 f"{', '.join(INTEGRAL_METHODS + WEIGHTED_METHODS)}"
             )
-        if self.sampling not in ("endpoints", "midpoints", "skfuzzy"):
-            raise ValueError(f"sampling must be 'endpoints', 'midpoints' or 'skfuzzy', got {self.sampling!r}")
-        if int(self.resolution) != self.resolution or self.resolution < 2:
-            raise ValueError(f"defuzzifier resolution must be an integer >= 2, got {self.resolution!r}")
+        if self.sampling not in SAMPLINGS:
+            raise ValueError(f"sampling must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
+        try:
+            ok = int(self.resolution) == self.resolution and 2 <= self.resolution <= MAX_RESOLUTION
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise ValueError(
+                f"defuzzifier resolution must be an integer from 2 to {MAX_RESOLUTION:,}, "
+                f"got {self.resolution!r}"
+            )
 
     @property
     def is_integral(self) -> bool:
@@ -103,7 +122,8 @@ def sample_points(lo: float, hi: float, resolution: int, sampling: Sampling) -> 
     if sampling in ("endpoints", "skfuzzy"):
         return np.linspace(lo, hi, int(resolution))
     dx = (hi - lo) / resolution
-    return lo + (np.arange(int(resolution), dtype=np.float64) + 0.5) * dx
+    offset = 0.0 if sampling == "left" else 0.5
+    return lo + (np.arange(int(resolution), dtype=np.float64) + offset) * dx
 
 
 def defuzzify_sampled(method: str, y: FloatArray, mu: FloatArray, sampling: Sampling) -> FloatArray:
@@ -117,8 +137,9 @@ def defuzzify_sampled(method: str, y: FloatArray, mu: FloatArray, sampling: Samp
         Sample points.
     mu : ndarray, shape (P, N)
         Aggregated membership at the samples, one row per input point.
-    sampling : {'endpoints', 'midpoints'}
-        Selects MATLAB's or fuzzylite's conventions.
+    sampling : {'endpoints', 'midpoints', 'left'}
+        Selects MATLAB's (``endpoints``) or fuzzylite's conventions (the others; jFuzzyLogic's
+        centroid is the same discrete centroid).
 
     Returns
     -------

@@ -31,11 +31,15 @@ from fuzzy.system import FuzzySystem
 __all__ = [
     "FORMATS",
     "Conversion",
+    "Reading",
+    "comment_block",
     "convert",
     "default_rules_path",
     "dumps",
+    "leading_comments",
     "load",
     "loads",
+    "read",
     "save",
     "split_spec",
 ]
@@ -128,20 +132,127 @@ def load(path: str | Path) -> FuzzySystem:
     return readers[suffix](text, p)
 
 
-def dumps(system: FuzzySystem, fmt: str) -> str:
-    """The text of ``system`` in format ``fmt`` (``"fis"``, ``"fcl"`` or ``"fll"``)."""
+@dataclass(frozen=True, slots=True)
+class Reading:
+    """A rule file as read: the system, the conventions the reader applied, its comments.
+
+    Parameters
+    ----------
+    system : FuzzySystem
+        The rule base.
+    conventions : tuple of str
+        One line per convention the reader chose to make sense of the file (MATLAB's
+        zero padding dropped, jFuzzyLogic's dialect and its operator pairs, ...); empty
+        when the file says everything itself.
+    comments : tuple of str
+        The file's leading comment block, one entry per line without the comment markers
+        (the provenance of a tuned rule base lives there; :func:`save` can write it back).
+    """
+
+    system: FuzzySystem
+    conventions: tuple[str, ...]
+    comments: tuple[str, ...]
+
+
+def read(path: str | Path) -> Reading:
+    """Read a rule file like :func:`load`, and say which conventions it applied.
+
+    Raises
+    ------
+    fuzzy.errors.RuleFileError
+        As :func:`load`.
+    """
+    from fuzzy import io_fcl, io_fis
+
+    if split_spec(path)[1] is not None or Path(path).suffix.lower() == ".py":
+        return Reading(load(path), (), ())  # a Python rule base: no file conventions, no comments
+    readers = _readers()
+    suffix = _suffix(path, dict(readers))
+    text, p = read_rule_text(path)
+    conventions: tuple[str, ...] = ()
+    if suffix == ".fis":
+        system, conventions = io_fis.parse_fis(text, file=p)
+    elif suffix == ".fcl":
+        system, conventions = io_fcl.parse_fcl(text, file=p)
+    else:
+        system = readers[suffix](text, p)
+    return Reading(system, conventions, leading_comments(text, suffix))
+
+
+#: Line-comment markers of each format (FCL's block comments are read too).
+_COMMENT_MARKS: Final[dict[str, tuple[str, ...]]] = {".fis": ("%", "#"), ".fll": ("#",), ".fcl": ("//",)}
+
+
+def leading_comments(text: str, fmt: str) -> tuple[str, ...]:
+    """The comment lines before a file's first statement, markers and one space removed.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    fmt : str
+        ``"fis"``, ``"fcl"`` or ``"fll"`` (with or without the dot).
+    """
+    key = "." + fmt.lstrip(".").lower()
+    marks = _COMMENT_MARKS.get(key, ())
+    out: list[str] = []
+    lines = iter(text.splitlines())
+    for raw in lines:
+        line = raw.strip()
+        if not line:
+            if out:
+                out.append("")
+            continue
+        if key == ".fcl" and line.startswith(("(*", "/*")):
+            closer = "*)" if line.startswith("(*") else "*/"
+            body = [line[2:]]
+            while closer not in body[-1]:
+                nxt = next(lines, None)
+                if nxt is None:
+                    return tuple(out)  # unclosed: the reader reports it
+                body.append(nxt.strip())
+            body[-1] = body[-1].split(closer, 1)[0]
+            out += [b.strip() for b in body if b.strip()]
+            continue
+        mark = next((m for m in marks if line.startswith(m)), None)
+        if mark is None:
+            break
+        out.append(line[len(mark) :].removeprefix(" ").rstrip())
+    while out and not out[-1]:
+        out.pop()
+    return tuple(out)
+
+
+def comment_block(comments: tuple[str, ...] | list[str], fmt: str) -> str:
+    """``comments`` as leading comment lines of format ``fmt`` (empty string for none)."""
+    key = "." + fmt.lstrip(".").lower()
+    if not comments:
+        return ""
+    mark = {".fis": "%", ".fll": "#", ".fcl": "//"}[key]
+    return "".join(f"{mark} {c}".rstrip() + "\n" for c in comments) + "\n"
+
+
+def dumps(system: FuzzySystem, fmt: str, *, comments: tuple[str, ...] | list[str] = ()) -> str:
+    """The text of ``system`` in format ``fmt`` (``"fis"``, ``"fcl"`` or ``"fll"``).
+
+    ``comments`` become the file's leading comment block (see :func:`leading_comments`).
+    """
     writers = _writers()
     key = "." + fmt.lstrip(".").lower()
     if key not in writers:
         raise ValueError(f"unknown format {fmt!r}; expected one of {', '.join(sorted(writers))}")
-    return writers[key](system)
+    return comment_block(comments, key) + writers[key](system)
 
 
-def save(system: FuzzySystem, path: str | Path) -> Path:
-    """Write ``system`` to ``path`` in the format of its extension; returns the path."""
+def save(system: FuzzySystem, path: str | Path, *, comments: tuple[str, ...] | list[str] = ()) -> Path:
+    """Write ``system`` to ``path`` in the format of its extension, atomically; returns the path.
+
+    ``comments`` become the file's leading comment block (a :class:`Reading`'s comments
+    keep a converted file's provenance).
+    """
     writers = _writers()
     suffix = _suffix(path, dict(writers))
-    return write_rule_text(path, writers[suffix](system))
+    return write_rule_text(path, comment_block(comments, suffix) + writers[suffix](system))
 
 
 @dataclass(frozen=True, slots=True)

@@ -7,15 +7,21 @@ rule base is reported as a :class:`fuzzy.errors.RuleFileError` like any other de
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import re
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Literal
+from typing import Final, Literal
 
+from fuzzy.atomic import write_text_atomic
 from fuzzy.errors import RuleFileError
 from fuzzy.model import InputVariable, OutputVariable, RuleBlock
 from fuzzy.system import FuzzySystem
 
-__all__ = ["LineErrors", "build_system", "read_rule_text", "write_rule_text"]
+__all__ = ["LineErrors", "build_system", "check_unique_names", "read_rule_text", "write_rule_text"]
+
+
+#: Longest quotation of the offending text in an error (a whole line can be megabytes).
+GOT_CHARS: Final[int] = 80
 
 
 class LineErrors:
@@ -31,7 +37,9 @@ class LineErrors:
         self.file = file
 
     def __call__(self, line: int | None, expected: str, got: str | None = None) -> RuleFileError:
-        """The error at ``line`` (None: the whole file)."""
+        """The error at ``line`` (None: the whole file); ``got`` is cut to :data:`GOT_CHARS`."""
+        if got is not None and len(got) > GOT_CHARS:
+            got = got[: GOT_CHARS - 3] + "..."
         msg = f"expected {expected}" + (f", got {got!r}" if got is not None else "")
         return RuleFileError(msg, file=self.file, line=line, expected=expected)
 
@@ -50,17 +58,40 @@ def read_rule_text(path: str | Path) -> tuple[str, Path]:
     """
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8", errors="replace")
+        data = p.read_bytes()
     except OSError as exc:
         raise RuleFileError(f"cannot read: {exc.strerror or exc}", file=p) from None
-    return text, p
+    nul = data.find(b"\x00")
+    if nul >= 0:  # text formats never hold NUL: a binary file (an image, a compiled model, ...)
+        raise RuleFileError(
+            f"not a text rule file (binary data, a NUL byte at offset {nul})",
+            file=p,
+            line=data.count(b"\n", 0, nul) + 1,
+            expected="a text file",
+        )
+    return data.decode("utf-8", errors="replace"), p
 
 
 def write_rule_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path``; returns the path."""
-    p = Path(path)
-    p.write_text(text, encoding="utf-8")
-    return p
+    """Write ``text`` (UTF-8) to ``path`` atomically (:mod:`fuzzy.atomic`); returns the path."""
+    return write_text_atomic(path, text)
+
+
+def check_unique_names(error: LineErrors, named: Sequence[tuple[str, int]]) -> None:
+    """Refuse a variable name given twice, at the line of the second.
+
+    Parameters
+    ----------
+    error : LineErrors
+        Makes the error of the file being read.
+    named : sequence of (name, line)
+        Every input and output variable with the line that defines it, in file order.
+    """
+    first: dict[str, int] = {}
+    for name, line in named:
+        if name in first:
+            raise error(line, f"a variable name not used before (line {first[name]} defines {name!r})", name)
+        first[name] = line
 
 
 def build_system(
@@ -71,17 +102,40 @@ def build_system(
     kind: Literal["mamdani", "sugeno"] | None = None,
     *,
     source: str,
+    rule_lines: Sequence[Sequence[int]] = (),
+    variable_lines: Mapping[str, int] | None = None,
+    fallback_line: int = 1,
 ) -> FuzzySystem:
     """The parsed system; ``kind`` None is Mamdani when any output integrates, else Sugeno.
+
+    Parameters
+    ----------
+    rule_lines : sequence of sequences of int
+        The line of each rule, block by block, so that an inconsistent rule is reported at
+        its line.
+    variable_lines : mapping, optional
+        The line defining each variable (for errors about a variable's terms).
+    fallback_line : int
+        The line named when the error points at no rule or variable.
 
     Raises
     ------
     fuzzy.errors.RuleFileError
-        When the parts do not make a consistent rule base, naming ``source``.
+        When the parts do not make a consistent rule base, naming ``source`` and the line.
     """
     if kind is None:
         kind = "mamdani" if any(o.defuzzifier.is_integral for o in outputs) else "sugeno"
     try:
         return FuzzySystem(name, tuple(inputs), tuple(outputs), tuple(blocks), kind, source=source)
     except ValueError as exc:
-        raise RuleFileError(str(exc), file=source, expected="a consistent rule base") from None
+        message = str(exc)
+        line = fallback_line
+        m = re.match(r"rule (\d+)(?: of block (\d+))?:", message)
+        v = re.match(r"(?:output|input) '([^']+)'", message)
+        if m:
+            rule, block = int(m.group(1)) - 1, int(m.group(2) or 1) - 1
+            if block < len(rule_lines) and rule < len(rule_lines[block]):
+                line = rule_lines[block][rule]
+        elif v and variable_lines and v.group(1) in variable_lines:
+            line = variable_lines[v.group(1)]
+        raise RuleFileError(message, file=source, line=line, expected="a consistent rule base") from None

@@ -5,24 +5,40 @@ The reader takes the standard's blocks (``FUNCTION_BLOCK``, ``VAR_INPUT``/``VAR_
 ...`` (piecewise linear, i.e. ``discrete``) or singletons ``value`` (``constant``), and
 fuzzylite's dialect with named shapes (``TERM cold := Triangle 0 5 10;``), ``LOCK :
 PREVIOUS, RANGE;`` and ``DEFAULT := nan | NC;`` (``NC``, no change, is the ``"hold"``
-policy).  Comments ``// ...`` and ``(* ... *)`` are skipped; ``;`` ends a statement, a
-line end does too.
+policy).  Comments ``// ...``, ``(* ... *)`` and ``/* ... */`` are skipped (an unclosed
+one is an error naming its line); ``;`` ends a statement, a line end does too.
 
-Semantics follow fuzzylite, which also wrote the reference files: integral
-defuzzifiers sample ``resolution`` midpoints (100, or fuzzytrack's extension
-``RESOLUTION := n;`` inside ``DEFUZZIFY``), rules trigger above ``macheps`` and carry
-conclusion hedges (:class:`fuzzy.RuleBlock`).  Methods: ``COG`` centroid, ``COA``
-bisector, ``MM`` mean of maximum, ``LM``/``RM`` smallest/largest of maximum, ``COGS``
-weighted average (singletons), ``COGSS`` weighted sum.
+Two dialects, two sets of semantics (:func:`parse_fcl` returns which conventions it
+applied, one line each):
+
+* fuzzylite (the default; it wrote the reference files): integral defuzzifiers sample
+  ``resolution`` midpoints (100, or fuzzytrack's extension ``RESOLUTION := n;`` inside
+  ``DEFUZZIFY``), rules trigger above ``macheps`` and carry conclusion hedges
+  (:class:`fuzzy.RuleBlock`), ``OR`` is ``MAX`` unless given, ``ACCU`` is ``MAX`` unless given.
+* jFuzzyLogic (chosen when a file uses ``/* */`` comments, its shape names ``TRIAN``,
+  ``TRAPE``, ``GAUSS``, ``GBELL``, ``SIGM``, or leaves out a ``RANGE``): a missing
+  ``RANGE`` is the union of the terms' supports (jFuzzyLogic's ``estimateUniverse``:
+  points ``x1 .. xn``, ``TRIAN a b c`` ``a .. c``, ``TRAPE`` ``a .. d``, a singleton its value,
+  ``GBELL a b m`` ``m -+ a 999^(1/2b)``, ``SIGM g c`` ``c -+ 9/|g|``); ``AND`` and ``OR`` come
+  in jFuzzyLogic's De Morgan pairs, the last one given setting both (``MIN``/``MAX``,
+  ``PROD``/``ASUM``, ``BDIF``/``BSUM``); ``ACCU`` is ``SUM`` unless given (jFuzzyLogic's
+  ``RuleBlock`` default); integral defuzzifiers sample 1,000 points ``min + i (max -
+  min) / 1000``, ``i = 0 .. 999`` (``Defuzzifier(sampling="left")``,
+  jFuzzyLogic's ``DefuzzifierContinuous``); any strength above 0 fires.
+
+Methods: ``COG`` centroid, ``COA`` bisector, ``MM`` mean of maximum, ``LM``/``RM``
+smallest/largest of maximum, ``COGS`` weighted average (singletons), ``COGSS`` weighted sum.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import re
 from pathlib import Path
-from typing import Final
+from typing import Final, Literal
 
-from fuzzy.defuzz import Defuzzifier
+from fuzzy.defuzz import MAX_RESOLUTION, Defuzzifier
 from fuzzy.io_base import LineErrors, build_system, read_rule_text, write_rule_text
 from fuzzy.io_text import (
     FL_TERMS,
@@ -39,10 +55,40 @@ from fuzzy.model import InputVariable, OutputVariable, Rule, RuleBlock
 from fuzzy.system import FuzzySystem
 from fuzzy.terms import Term
 
-__all__ = ["FCL_DEFAULT_RESOLUTION", "dumps_fcl", "loads_fcl", "read_fcl", "write_fcl"]
+__all__ = [
+    "FCL_DEFAULT_RESOLUTION",
+    "JFUZZYLOGIC_RESOLUTION",
+    "Dialect",
+    "dumps_fcl",
+    "loads_fcl",
+    "parse_fcl",
+    "read_fcl",
+    "write_fcl",
+]
 
 #: Samples of the integral defuzzifiers when a file gives no ``RESOLUTION``.
 FCL_DEFAULT_RESOLUTION: Final[int] = 100
+
+#: jFuzzyLogic's ``DefuzzifierContinuous.DEFAULT_NUMBER_OF_POINTS``.
+JFUZZYLOGIC_RESOLUTION: Final[int] = 1000
+
+Dialect = Literal["auto", "fuzzylite", "jfuzzylogic"]
+
+#: jFuzzyLogic shape name -> (kind, parameter count, permutation into fuzzytrack order).
+_JFL_SHAPES: Final[dict[str, tuple[str, int, tuple[int, ...]]]] = {
+    "TRIAN": ("trimf", 3, (0, 1, 2)),
+    "TRAPE": ("trapmf", 4, (0, 1, 2, 3)),
+    "GAUSS": ("gaussmf", 2, (1, 0)),  # GAUSS mean stdev -> gaussmf [sigma c]
+    "GBELL": ("gbellmf", 3, (0, 1, 2)),  # GBELL a b mean -> gbellmf [a b c]
+    "SIGM": ("sigmf", 2, (0, 1)),  # SIGM gain center -> sigmf [a c]
+}
+# jFuzzyLogic's RuleBlock: either connective sets the De Morgan pair.
+_JFL_AND_PAIRS: Final[dict[str, tuple[str, str]]] = {
+    "MIN": ("MIN", "MAX"),
+    "PROD": ("PROD", "ASUM"),
+    "BDIF": ("BDIF", "BSUM"),
+}
+_JFL_OR_PAIRS: Final[dict[str, tuple[str, str]]] = {o: (a, o) for a, o in _JFL_AND_PAIRS.values()}
 
 _T: Final[dict[str, str]] = {
     "MIN": "min",
@@ -79,13 +125,44 @@ _S_WRITE: Final[dict[str, str]] = {v: k for k, v in _S.items() if k != "PROBOR"}
 _M_WRITE: Final[dict[str, str]] = {v: k for k, v in _METHODS.items()}
 
 
+_COMMENT_START = re.compile(r"\(\*|/\*|//")
+
+
+def _strip_comments(text: str, error: LineErrors) -> tuple[str, bool]:
+    """The text with comments blanked (newlines kept); True when a ``/* */`` comment was seen.
+
+    One left-to-right pass (linear time, however many comments are left open).
+    """
+    parts: list[str] = []
+    pos = 0
+    c_style = False
+    while True:
+        m = _COMMENT_START.search(text, pos)
+        if m is None:
+            parts.append(text[pos:])
+            break
+        parts.append(text[pos : m.start()])
+        opener = m.group(0)
+        if opener == "//":
+            end = text.find("\n", m.end())
+            end = len(text) if end < 0 else end
+            pos = end
+            continue
+        closer = "*)" if opener == "(*" else "*/"
+        end = text.find(closer, m.end())
+        if end < 0:
+            line = text.count("\n", 0, m.start()) + 1
+            raise error(line, f"'{closer}' closing the comment opened here", opener)
+        c_style = c_style or opener == "/*"
+        parts.append("\n" * text.count("\n", m.start(), end))
+        pos = end + 2
+    return "".join(parts), c_style
+
+
 def _statements(text: str) -> list[tuple[str, int]]:
-    """Statements with their line numbers, comments removed."""
-    # Blank out (* ... *) comments but keep their newlines, so line numbers stay right.
-    text = re.sub(r"\(\*.*?\*\)", lambda m: "\n" * m.group(0).count("\n"), text, flags=re.S)
+    """Statements with their line numbers (comments already removed)."""
     out: list[tuple[str, int]] = []
-    for no, raw in enumerate(text.splitlines(), start=1):
-        line = raw.split("//", 1)[0]
+    for no, line in enumerate(text.splitlines(), start=1):
         for part in line.split(";"):
             part = part.strip()
             if part:
@@ -99,11 +176,43 @@ class _Var:
         self.line = line
         self.range: tuple[float, float] | None = None
         self.terms: list[Term] = []
+        self.supports: list[tuple[float, float] | None] = []
         self.props: dict[str, tuple[str, int]] = {}
 
 
-def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
-    """Parse the text of an ``.fcl`` file.
+def loads_fcl(text: str, *, file: str | Path = "<string>", dialect: Dialect = "auto") -> FuzzySystem:
+    """Parse the text of an ``.fcl`` file (see :func:`parse_fcl`).
+
+    Raises
+    ------
+    fuzzy.errors.RuleFileError
+        Naming ``file``, the line and what was expected.
+    """
+    return parse_fcl(text, file=file, dialect=dialect)[0]
+
+
+def _jfl_dialect(text: str, c_comments: bool) -> bool:
+    """True when the text reads as jFuzzyLogic's FCL (see the module docstring)."""
+    if c_comments or re.search(r":=\s*(TRIAN|TRAPE|GAUSS|GBELL|SIGM)\b", text, flags=re.I):
+        return True
+    blocks = re.findall(r"\b(?:DE)?FUZZIFY\b(.*?)\bEND_(?:DE)?FUZZIFY\b", text, flags=re.I | re.S)
+    return any(not re.search(r"\bRANGE\b", b, flags=re.I) for b in blocks)
+
+
+def parse_fcl(
+    text: str, *, file: str | Path = "<string>", dialect: Dialect = "auto"
+) -> tuple[FuzzySystem, tuple[str, ...]]:
+    """Parse the text of an ``.fcl`` file; also the conventions applied, one line each.
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    file : str or Path
+        Named in errors.
+    dialect : {'auto', 'fuzzylite', 'jfuzzylogic'}
+        Whose semantics to apply; ``auto`` picks jFuzzyLogic's when the file uses one of
+        its features (module docstring), fuzzylite's otherwise.
 
     Raises
     ------
@@ -113,12 +222,23 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
     fname = str(file)
     error = LineErrors(fname)
     at = error.at
+    text, c_comments = _strip_comments(text, error)
+    jfl = dialect == "jfuzzylogic" or (dialect == "auto" and _jfl_dialect(text, c_comments))
+    conventions: list[str] = []
+    if jfl:
+        conventions.append(
+            "jFuzzyLogic dialect: " + ("requested" if dialect == "jfuzzylogic" else "detected")
+        )
     name = ""
     declared_in: list[str] = []
     declared_out: list[str] = []
+    declared_line: dict[str, int] = {}
+    last_line = 1
     fuzzify: dict[str, _Var] = {}
     defuzzify: dict[str, _Var] = {}
     blocks: list[tuple[str, dict[str, tuple[str, int]], list[Rule], int]] = []
+    rule_lines: list[list[int]] = []
+    block_lines: list[int] = []
     mode = "top"
     current: _Var | None = None
     block_props: dict[str, tuple[str, int]] = {}
@@ -129,6 +249,7 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
     for stmt, no in _statements(text):
         upper = stmt.upper()
         word = upper.split()[0]
+        last_line = no
         if mode == "top":
             if word == "FUNCTION_BLOCK":
                 name = stmt[len("FUNCTION_BLOCK") :].strip()
@@ -144,11 +265,14 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                 if len(parts) != 2:
                     raise error(no, f"{word} variable_name", stmt)
                 current = _Var(parts[1], no)
-                (fuzzify if word == "FUZZIFY" else defuzzify)[parts[1]] = current
+                blocks_of = fuzzify if word == "FUZZIFY" else defuzzify
+                if parts[1] in blocks_of:
+                    raise error(no, f"one {word} block per variable (line {blocks_of[parts[1]].line})", stmt)
+                blocks_of[parts[1]] = current
                 mode = word
             elif word == "RULEBLOCK":
                 block_name = stmt[len("RULEBLOCK") :].strip()
-                block_props, block_rules, block_line = {}, [], no
+                block_props, block_rules, block_line, block_lines = {}, [], no, []
                 mode = "RULEBLOCK"
             else:
                 raise error(
@@ -161,6 +285,9 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_.]*)\s*:\s*REAL(\s*RANGE.*)?", stmt, flags=re.I)
             if not m:
                 raise error(no, "'name : REAL;'", stmt)
+            if m.group(1) in declared_line:
+                raise error(no, f"a variable not declared before (line {declared_line[m.group(1)]})", stmt)
+            declared_line[m.group(1)] = no
             (declared_in if mode == "VAR_INPUT" else declared_out).append(m.group(1))
         elif mode in ("FUZZIFY", "DEFUZZIFY"):
             assert current is not None
@@ -176,7 +303,9 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                 if current.range is None:
                     raise error(no, "'RANGE := (min .. max);'", stmt)
             elif word == "TERM":
-                current.terms.append(_term(stmt, no, error))
+                term, support = _term(stmt, no, error, jfl)
+                current.terms.append(term)
+                current.supports.append(support)
             elif mode == "DEFUZZIFY" and word in ("METHOD", "ACCU", "DEFAULT", "LOCK", "RESOLUTION"):
                 m = re.fullmatch(r"\w+\s*:?=?\s*(.*)", stmt)
                 current.props[word] = ((m.group(1) if m else "").strip(), no)
@@ -189,7 +318,10 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                 )
         elif mode == "RULEBLOCK":
             if word == "END_RULEBLOCK":
+                if not block_rules:
+                    raise error(block_line, "at least one RULE in the RULEBLOCK")
                 blocks.append((block_name, block_props, block_rules, block_line))
+                rule_lines.append(block_lines)
                 mode = "top"
                 continue
             if word == "RULE":
@@ -197,24 +329,57 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                 if not m:
                     raise error(no, "'RULE n : IF ... THEN ...;'", stmt)
                 block_rules.append(parse_rule(m.group(1), at(no)))
+                block_lines.append(no)
             elif word in ("AND", "OR", "ACT", "ACCU"):
                 m = re.fullmatch(r"\w+\s*:\s*(\w+)", stmt)
                 if not m:
                     raise error(no, f"'{word} : METHOD;'", stmt)
                 block_props[word] = (m.group(1).upper(), no)
+                if jfl and word in ("AND", "OR"):
+                    pairs = _JFL_AND_PAIRS if word == "AND" else _JFL_OR_PAIRS
+                    if m.group(1).upper() not in pairs:
+                        raise error(no, f"{word} : {' | '.join(pairs)} (jFuzzyLogic's pairs)", m.group(1))
+                    and_op, or_op = pairs[m.group(1).upper()]
+                    block_props["AND"], block_props["OR"] = (and_op, no), (or_op, no)
+                    conventions.append(
+                        f"line {no}: {word} : {m.group(1).upper()} sets AND : {and_op} and OR : {or_op} "
+                        "(jFuzzyLogic's De Morgan pair)"
+                    )
             else:
                 raise error(no, "AND, OR, ACT, ACCU, RULE or END_RULEBLOCK", stmt)
         else:
             raise error(no, "nothing after END_FUNCTION_BLOCK", stmt)
     if mode != "done":
-        raise error(None, f"END_{mode if mode != 'top' else 'FUNCTION_BLOCK'} before the end of the file")
+        raise error(
+            last_line, f"END_{mode if mode != 'top' else 'FUNCTION_BLOCK'} before the end of the file"
+        )
+    if not blocks:
+        raise error(last_line, "a RULEBLOCK with at least one RULE")
 
     block_accu = next((p["ACCU"] for _, p, _, _ in blocks if "ACCU" in p), None)
+    if block_accu is None and jfl:
+        block_accu = ("SUM", blocks[0][3])
+        if any("ACCU" not in v.props for v in defuzzify.values()):
+            conventions.append("no ACCU given: SUM (jFuzzyLogic's default)")
+    for vname, defined, what in (
+        *((n, fuzzify, "FUZZIFY") for n in declared_in),
+        *((n, defuzzify, "DEFUZZIFY") for n in declared_out),
+    ):
+        if vname not in defined:
+            raise error(declared_line[vname], f"a {what} {vname} block for the variable declared here")
+        var = defined[vname]
+        if var.range is None and jfl:
+            var.range = _derived_range(var, error)
+            if var.range is not None:
+                conventions.append(
+                    f"line {var.line}: {vname} has no RANGE: {fmt(var.range[0])} .. {fmt(var.range[1])} "
+                    "from its terms (jFuzzyLogic)"
+                )
+        if var.range is not None and not math.isfinite(var.range[1] - var.range[0]):
+            raise error(var.line, f"a RANGE of {vname} with a finite width", f"{var.range}")
     inputs: list[InputVariable] = []
     for vname in declared_in:
-        var = fuzzify.get(vname)
-        if var is None:
-            raise error(None, f"a FUZZIFY {vname} block for the declared input")
+        var = fuzzify[vname]
         if var.range is None:
             raise error(var.line, f"a RANGE for input {vname}")
         try:
@@ -223,9 +388,7 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             raise error(var.line, "a valid input variable", str(exc)) from None
     outputs: list[OutputVariable] = []
     for vname in declared_out:
-        var = defuzzify.get(vname)
-        if var is None:
-            raise error(None, f"a DEFUZZIFY {vname} block for the declared output")
+        var = defuzzify[vname]
         method_text, mno = var.props.get("METHOD", ("COG", var.line))
         if method_text.upper() not in _METHODS:
             raise error(mno, f"METHOD : {' | '.join(_METHODS)}", method_text)
@@ -243,11 +406,14 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
         lock_text, _ = var.props.get("LOCK", ("", var.line))
         locks = {p.strip().upper() for p in lock_text.split(",") if p.strip()}
         hold = hold or "PREVIOUS" in locks
-        res_text, rno = var.props.get("RESOLUTION", (str(FCL_DEFAULT_RESOLUTION), var.line))
+        default_resolution = JFUZZYLOGIC_RESOLUTION if jfl else FCL_DEFAULT_RESOLUTION
+        res_text, rno = var.props.get("RESOLUTION", (str(default_resolution), var.line))
         try:
             resolution = int(res_text)
         except ValueError:
             raise error(rno, "'RESOLUTION := integer;'", res_text) from None
+        if not 2 <= resolution <= MAX_RESOLUTION:
+            raise error(rno, f"a RESOLUTION from 2 to {MAX_RESOLUTION:,}", res_text)
         weighted = method in ("wtaver", "wtsum")
         if var.range is None:
             if not weighted:
@@ -259,7 +425,7 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                     vname,
                     var.range,
                     tuple(var.terms),
-                    Defuzzifier(method, resolution, "midpoints"),
+                    Defuzzifier(method, resolution, "left" if jfl else "midpoints"),
                     _S[accu_text.upper()],
                     default=default,
                     no_rule="hold" if hold else "default",
@@ -276,43 +442,118 @@ def loads_fcl(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             if value not in table:
                 raise error(no, f"{key} : {' | '.join(table)}", value)
             ops.append(table[value])
-        rule_blocks.append(fl_block(rules, ops, bname))
-    return build_system(name, inputs, outputs, rule_blocks, source=fname)
+        block = fl_block(rules, ops, bname)
+        if jfl:  # jFuzzyLogic fires any strength above 0 and has no conclusion hedges to carry
+            block = dataclasses.replace(block, activation_threshold=0.0, carry_hedges=False)
+        rule_blocks.append(block)
+    if jfl and any(o.defuzzifier.is_integral for o in outputs):
+        conventions.append(
+            f"integral defuzzifiers sample {JFUZZYLOGIC_RESOLUTION:,} points from min, max excluded "
+            "(jFuzzyLogic); any strength above 0 fires"
+        )
+    system = build_system(
+        name,
+        inputs,
+        outputs,
+        rule_blocks,
+        source=fname,
+        rule_lines=rule_lines,
+        variable_lines={
+            **{v: f.line for v, f in fuzzify.items()},
+            **{v: d.line for v, d in defuzzify.items()},
+        },
+        fallback_line=last_line,
+    )
+    return system, tuple(conventions)
 
 
-def _term(stmt: str, no: int, error: LineErrors) -> Term:
+def _derived_range(var: _Var, error: LineErrors) -> tuple[float, float] | None:
+    """jFuzzyLogic's universe of a variable without RANGE: the union of its terms' supports."""
+    lows, highs = [], []
+    for term, support in zip(var.terms, var.supports, strict=True):
+        if support is None:
+            raise error(var.line, f"a RANGE for {var.name} (the support of term {term.name!r} is unbounded)")
+        lows.append(support[0])
+        highs.append(support[1])
+    if not lows:
+        return None
+    lo, hi = min(lows), max(highs)
+    if not lo < hi:
+        raise error(var.line, f"a RANGE for {var.name} (its terms span {fmt(lo)} .. {fmt(hi)})")
+    return lo, hi
+
+
+_POINT = re.compile(r"\(([^()]*)\)")
+
+
+def _term(stmt: str, no: int, error: LineErrors, jfl: bool) -> tuple[Term, tuple[float, float] | None]:
+    """The term of a ``TERM`` statement and its support (None: unbounded or unknown)."""
     m = re.fullmatch(r"TERM\s+([A-Za-z_][A-Za-z0-9_.]*)\s*:=\s*(.+)", stmt, flags=re.I | re.S)
     if not m:
         raise error(no, "'TERM name := definition;'", stmt)
     tname, body = m.group(1), m.group(2).strip()
     if body.startswith("("):
-        pairs = re.findall(r"\(\s*([^,()]+?)\s*,\s*([^,()]+?)\s*\)", body)
-        rest = re.sub(r"\(\s*[^,()]+?\s*,\s*[^,()]+?\s*\)", "", body).strip()
-        if not pairs or rest:
+        # Points "(x, y)": one regex pass for the pairs, one for what is left (linear time).
+        pairs = [p.split(",") for p in _POINT.findall(body)]
+        rest = _POINT.sub("", body).strip()
+        if not pairs or rest or any(len(p) != 2 for p in pairs):
             raise error(no, "points '(x1, y1) (x2, y2) ...'", body)
         try:
             values = [num(v) for pair in pairs for v in pair]
         except ValueError:
             raise error(no, "numeric points", body) from None
         try:
-            return Term(tname, "discrete", tuple(values))
+            term = Term(tname, "discrete", tuple(values))
         except ValueError as exc:
             raise error(no, "points in ascending x", f"{body} ({exc})") from None
+        return term, (values[0], values[-2])
     parts = body.split()
     if parts[0] == "Function":
-        return fl_function(tname, body[len("Function") :], error.at(no))
+        return fl_function(tname, body[len("Function") :], error.at(no)), None
     if len(parts) == 1:
         try:
-            return Term(tname, "constant", (num(parts[0]),))
+            value = num(parts[0])
+            return Term(tname, "constant", (value,)), (value, value)
         except ValueError:
             raise error(no, "a singleton value, points or 'Type parameters'", body) from None
+    shape = parts[0].upper()
+    if jfl and shape in _JFL_SHAPES:
+        kind, count, order = _JFL_SHAPES[shape]
+        try:
+            values = [num(v) for v in parts[1:]]
+        except ValueError:
+            raise error(no, f"numeric parameters for {shape}", body) from None
+        if len(values) != count:
+            raise error(no, f"{count} parameters for {shape}", body)
+        try:
+            term = Term(tname, kind, tuple(values[i] for i in order))
+        except ValueError as exc:
+            raise error(no, f"valid parameters for {shape}", f"{body} ({exc})") from None
+        return term, _jfl_support(shape, values)
     if parts[0] not in FL_TERMS:
-        raise error(no, f"a term type ({', '.join(FL_TERMS)})", parts[0])
+        names = [*FL_TERMS, *(_JFL_SHAPES if jfl else ())]
+        raise error(no, f"a term type ({', '.join(names)})", parts[0])
     try:
         values = [num(v) for v in parts[1:]]
     except ValueError:
         raise error(no, f"numeric parameters for {parts[0]}", body) from None
-    return fl_term(tname, parts[0], values, error.at(no))
+    term = fl_term(tname, parts[0], values, error.at(no))
+    support = (values[0], values[-1]) if parts[0] in ("Triangle", "Trapezoid") else None
+    return term, support
+
+
+def _jfl_support(shape: str, v: list[float]) -> tuple[float, float] | None:
+    """jFuzzyLogic's ``estimateUniverse`` of one shape (None where fuzzytrack does not derive it)."""
+    if shape == "TRIAN":
+        return v[0], v[2]
+    if shape == "TRAPE":
+        return v[0], v[3]
+    if shape == "GBELL":  # membership 1/1000 at m -+ a 999^(1/2b)
+        delta = 999.0 ** (1.0 / (2.0 * v[1])) * v[0]
+        return v[2] - delta, v[2] + delta
+    if shape == "SIGM":
+        return v[1] - 9.0 / abs(v[0]), v[1] + 9.0 / abs(v[0])
+    return None
 
 
 def read_fcl(path: str | Path) -> FuzzySystem:

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Final
 
 from fuzzy.defuzz import INTEGRAL_METHODS, Defuzzifier
-from fuzzy.io_base import LineErrors, build_system, read_rule_text, write_rule_text
+from fuzzy.io_base import LineErrors, build_system, check_unique_names, read_rule_text, write_rule_text
 from fuzzy.io_text import num
 from fuzzy.model import (
     Conclusion,
@@ -38,7 +38,7 @@ from fuzzy.model import (
 from fuzzy.system import FuzzySystem
 from fuzzy.terms import MF_KINDS, Term
 
-__all__ = ["MATLAB_RESOLUTION", "dumps_fis", "loads_fis", "read_fis", "write_fis"]
+__all__ = ["MATLAB_RESOLUTION", "dumps_fis", "loads_fis", "parse_fis", "read_fis", "write_fis"]
 
 #: MATLAB evaluates integral defuzzifiers on this many points, both ends included.
 MATLAB_RESOLUTION: Final[int] = 101
@@ -119,6 +119,8 @@ class _Reader:
         self.file = file
         self.error = LineErrors(file)
         self.sections: list[_Section] = []
+        #: Conventions the reader applied to make sense of the file, one line each.
+        self.conventions: list[str] = []
         current: _Section | None = None
         for no, raw in enumerate(text.splitlines(), start=1):
             line = raw.strip()
@@ -131,6 +133,8 @@ class _Reader:
                 continue
             m = re.fullmatch(r"\[([A-Za-z]+[0-9]*)\]", line)
             if m:
+                if any(sec.name == m.group(1) for sec in self.sections):
+                    raise self.error(no, f"one [{m.group(1)}] section", line)
                 current = _Section(m.group(1), no)
                 self.sections.append(current)
                 continue
@@ -142,13 +146,17 @@ class _Reader:
             if "=" not in line:
                 raise self.error(no, "Key=Value", line)
             key, value = line.split("=", 1)
+            if key.strip() in current.keys:
+                raise self.error(no, f"one {key.strip()}=... in [{current.name}]", line)
             current.keys[key.strip()] = (value.strip(), no)
 
-    def section(self, name: str) -> _Section:
+    def section(self, name: str, asked_at: int | None = None) -> _Section:
+        """The section ``[name]``; ``asked_at`` is the line whose count implies it."""
         for s in self.sections:
             if s.name == name:
                 return s
-        raise self.error(None, f"a [{name}] section")
+        last = max((no for s in self.sections for _, no in (*s.keys.values(), *s.rows)), default=1)
+        raise self.error(asked_at or last, f"a [{name}] section")
 
     def get(self, sec: _Section, key: str, default: str | None = None) -> tuple[str, int]:
         if key in sec.keys:
@@ -166,21 +174,44 @@ class _Reader:
             return value
         raise self.error(no, f"{key}='text'", value)
 
-    def integer(self, sec: _Section, key: str) -> int:
+    def integer(self, sec: _Section, key: str, limit: int = 10_000) -> int:
         value, no = self.get(sec, key)
         try:
-            return int(value)
+            n = int(value)
         except ValueError:
             raise self.error(no, f"{key}=<integer>", value) from None
+        if not 0 <= n <= limit:
+            raise self.error(no, f"{key} from 0 to {limit:,}", value)
+        return n
 
     def vector(self, value: str, no: int, what: str) -> list[float]:
         m = re.fullmatch(r"\[(.*)\]", value.strip())
         if not m:
             raise self.error(no, f"{what} as [numbers]", value)
-        try:
-            return [num(t) for t in m.group(1).replace(",", " ").split()]
-        except ValueError:
-            raise self.error(no, f"{what} as [numbers]", value) from None
+        values: list[float] = []
+        for t in m.group(1).replace(",", " ").split():
+            try:
+                values.append(num(t))
+                continue
+            except ValueError:
+                pass
+            v = _matlab_constant(t)
+            if v is None:
+                raise self.error(no, f"{what} as [numbers]", value)
+            self.conventions.append(f"line {no}: {t} read as MATLAB's expression = {v!r}")
+            values.append(v)
+        return values
+
+
+def _matlab_constant(text: str) -> float | None:
+    """A constant expression MATLAB's readfis evaluates (``-pi/4``, ``2*pi``); None otherwise."""
+    if len(text) > 64:
+        return None
+    try:
+        value = float(Term("expr", "function", (), formula=text).evaluate_formula({}))
+    except (ValueError, TypeError, SyntaxError, RecursionError, ZeroDivisionError):
+        return None
+    return value if math.isfinite(value) else None
 
 
 _MF_LINE = re.compile(r"'([^']*)'\s*:\s*'([^']*)'\s*,\s*(\[.*\])")
@@ -193,8 +224,8 @@ def _read_variable(
     value, no = rd.get(sec, "Range")
     rng = rd.vector(value, no, "Range")
     range_line = no
-    if len(rng) != 2 or not (math.isfinite(rng[0]) and math.isfinite(rng[1]) and rng[0] <= rng[1]):
-        raise rd.error(no, "Range=[min max] with min < max", value)
+    if len(rng) != 2 or not (math.isfinite(rng[1] - rng[0]) and rng[0] <= rng[1]):
+        raise rd.error(no, "Range=[min max] with min < max and a finite width", value)
     count = rd.integer(sec, "NumMFs")
     terms: list[Term] = []
     for k in range(1, count + 1):
@@ -213,10 +244,22 @@ def _read_variable(
             continue
         if mf not in _MF_NAMES:
             raise rd.error(no, f"a membership function type ({', '.join(_MF_NAMES)})", mf)
+        if not tname.strip():
+            raise rd.error(no, f"a term name in MF{k}='name':'type',[params]", value)
         params = rd.vector(params_text, no, f"MF{k} parameters")
         kind_ = _MF_NAMES[mf]
         height = 1.0
         expected = MF_KINDS[kind_][1] if kind_ in MF_KINDS else None
+        if kind_ == "constant":
+            expected = 1
+        if expected is not None and len(params) > expected and not any(params[expected:]):
+            # Old MATLAB files store every variable's parameters as rows of one matrix, padded
+            # with zeros to the longest row; MATLAB's readfis keeps only the shape's own count.
+            rd.conventions.append(
+                f"line {no}: MF{k} {mf} has {len(params) - expected} trailing zero parameters: "
+                "MATLAB's padding, dropped"
+            )
+            params = params[:expected]
         if kind_ == "discrete" and len(params) % 2 == 1:
             height = params.pop()
         elif expected is not None and len(params) == expected + 1:
@@ -251,8 +294,8 @@ def _proposition_code(code: float, var: str, terms: list[Term], rd: _Reader, no:
     return Proposition(var, terms[index - 1].name, hedges)
 
 
-def loads_fis(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
-    """Parse the text of a ``.fis`` file.
+def parse_fis(text: str, *, file: str | Path = "<string>") -> tuple[FuzzySystem, tuple[str, ...]]:
+    """Parse the text of a ``.fis`` file; also the conventions applied (one line each).
 
     Raises
     ------
@@ -296,17 +339,21 @@ def loads_fis(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             defuzz,
         )
     inputs: list[InputVariable] = []
+    in_lines: list[int] = []
+    out_lines: list[int] = []
     for i in range(1, n_in + 1):
-        sec = rd.section(f"Input{i}")
+        sec = rd.section(f"Input{i}", system.keys["NumInputs"][1])
         vname, rng, terms = _read_variable(rd, sec, False)
+        in_lines.append(sec.line)
         try:
             inputs.append(InputVariable(vname, rng, tuple(terms)))
         except ValueError as exc:
             raise rd.error(sec.line, "a valid input variable", str(exc)) from None
     outputs: list[OutputVariable] = []
     for i in range(1, n_out + 1):
-        sec = rd.section(f"Output{i}")
+        sec = rd.section(f"Output{i}", system.keys["NumOutputs"][1])
         vname, rng, terms = _read_variable(rd, sec, True)
+        out_lines.append(sec.line)
         method = defuzz
         if method in INTEGRAL_METHODS and terms and all(t.is_function for t in terms):
             method = "wtaver"  # hybrid files: this output is Takagi-Sugeno
@@ -318,14 +365,16 @@ def loads_fis(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             outputs.append(OutputVariable(vname, rng, tuple(terms), dz, agg, default=(rng[0] + rng[1]) / 2.0))
         except ValueError as exc:
             raise rd.error(sec.line, "a valid output variable", str(exc)) from None
-    rules_sec = rd.section("Rules")
+    rules_sec = rd.section("Rules", system.line)
     blocks: list[list[Rule]] = [[]]
+    lines: list[list[int]] = [[]]
     block_names: list[str] = [""]
     rule_re = re.compile(r"^([^,]*),([^(]*)\(([^)]*)\)\s*:\s*(\S+)$")
     for line, no in rules_sec.rows:
         if line.startswith("#BLOCK"):
             if blocks[-1]:
                 blocks.append([])
+                lines.append([])
                 block_names.append(line[6:].strip())
             else:
                 block_names[-1] = line[6:].strip()
@@ -342,6 +391,8 @@ def loads_fis(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             raise rd.error(no, "numbers in the rule", line) from None
         if not all(math.isfinite(v) for v in (*ins, *outs, weight)):
             raise rd.error(no, "finite numbers in the rule", line)
+        if not 0 <= weight <= 1:
+            raise rd.error(no, "a rule weight from 0 to 1 (MATLAB's range)", m.group(3).strip())
         if len(ins) != n_in or len(outs) != n_out:
             raise rd.error(no, f"{n_in} input and {n_out} output indices", line)
         if conn not in (1, 2):
@@ -369,14 +420,44 @@ def loads_fis(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
         )
         try:
             blocks[-1].append(Rule(ante, tuple(concl), weight))
+            lines[-1].append(no)
         except ValueError as exc:
             raise rd.error(no, "a valid rule", f"{line} ({exc})") from None
+    if not any(blocks):
+        raise rd.error(rules_sec.line, "at least one rule in [Rules]")
     rule_blocks = tuple(
-        RuleBlock(tuple(rs), and_m, or_m, imp, name=bn) for rs, bn in zip(blocks, block_names, strict=True)
+        RuleBlock(tuple(rs), and_m, or_m, imp, name=bn)
+        for rs, bn in zip(blocks, block_names, strict=True)
+        if rs
     )
-    return build_system(
-        name, inputs, outputs, rule_blocks, "sugeno" if kind == "sugeno" else "mamdani", source=fname
+    named = [
+        *zip((v.name for v in inputs), in_lines, strict=True),
+        *zip((o.name for o in outputs), out_lines, strict=True),
+    ]
+    check_unique_names(rd.error, named)
+    built = build_system(
+        name,
+        inputs,
+        outputs,
+        rule_blocks,
+        "sugeno" if kind == "sugeno" else "mamdani",
+        source=fname,
+        rule_lines=[ls for ls in lines if ls],
+        variable_lines=dict(named),
+        fallback_line=system.line,
     )
+    return built, tuple(rd.conventions)
+
+
+def loads_fis(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
+    """Parse the text of a ``.fis`` file (see :func:`parse_fis`).
+
+    Raises
+    ------
+    fuzzy.errors.RuleFileError
+        Naming ``file``, the line and what was expected.
+    """
+    return parse_fis(text, file=file)[0]
 
 
 def read_fis(path: str | Path) -> FuzzySystem:

@@ -21,8 +21,8 @@ import re
 from pathlib import Path
 from typing import Final
 
-from fuzzy.defuzz import Defuzzifier
-from fuzzy.io_base import LineErrors, build_system, read_rule_text, write_rule_text
+from fuzzy.defuzz import MAX_RESOLUTION, Defuzzifier
+from fuzzy.io_base import LineErrors, build_system, check_unique_names, read_rule_text, write_rule_text
 from fuzzy.io_text import (
     FL_SNORMS,
     FL_TNORMS,
@@ -66,6 +66,7 @@ class _Var:
         self.props: dict[str, tuple[str, int]] = {}
         self.terms: list[Term] = []
         self.rules: list[Rule] = []
+        self.rule_lines: list[int] = []
 
 
 def loads_fll(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
@@ -127,6 +128,7 @@ def loads_fll(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             if current.kind != "RuleBlock":
                 raise error(no, "'rule:' only inside a RuleBlock", line)
             current.rules.append(parse_rule(value, at(no)))
+            current.rule_lines.append(no)
         else:
             current.props[key] = (value, no)
 
@@ -151,8 +153,8 @@ def loads_fll(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             lo, hi = (num(parts[0]), num(parts[1])) if len(parts) == 2 else (math.nan, math.nan)
         except ValueError:
             lo, hi = math.nan, math.nan
-        if not (math.isfinite(lo) and math.isfinite(hi) and (lo < hi or (allow_empty and lo == hi))):
-            raise error(no, "'range: min max' with min < max", value)
+        if not (math.isfinite(hi - lo) and (lo < hi or (allow_empty and lo == hi))):
+            raise error(no, "'range: min max' with min < max and a finite width", value)
         return lo, hi
 
     inputs: list[InputVariable] = []
@@ -182,6 +184,8 @@ def loads_fll(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                     resolution = int(parts[1])
                 except ValueError:
                     raise error(no, "an integer resolution after the defuzzifier", parts[1]) from None
+                if not 2 <= resolution <= MAX_RESOLUTION:
+                    raise error(no, f"a resolution from 2 to {MAX_RESOLUTION:,}", parts[1])
             agg_text, agg_no = prop(sec, "aggregation", "none")
             if agg_text != "none" and agg_text not in FL_SNORMS:
                 raise error(agg_no, f"'aggregation: none | {' | '.join(FL_SNORMS)}'", agg_text)
@@ -224,8 +228,22 @@ def loads_fll(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
                 if value != "none" and value not in table:
                     raise error(no, f"'{key}: none | {' | '.join(table)}'", value)
                 ops.append(table.get(value, "min" if table is FL_TNORMS else "max"))
+            if not sec.rules:
+                raise error(sec.line, "at least one 'rule:' in the RuleBlock")
             blocks.append(fl_block(sec.rules, ops, sec.name))
-    return build_system(engine_name, inputs, outputs, blocks, source=fname)
+    if not blocks:
+        raise error(max(1, len(text.splitlines())), "a RuleBlock with at least one rule")
+    check_unique_names(error, [(v.name, v.line) for v in sections if v.kind != "RuleBlock"])
+    return build_system(
+        engine_name,
+        inputs,
+        outputs,
+        blocks,
+        source=fname,
+        rule_lines=[v.rule_lines for v in sections if v.kind == "RuleBlock"],
+        variable_lines={v.name: v.line for v in sections if v.kind != "RuleBlock"},
+        fallback_line=sections[0].line if sections else 1,
+    )
 
 
 def read_fll(path: str | Path) -> FuzzySystem:

@@ -22,6 +22,7 @@ from fuzzy.terms import Term
 __all__ = [
     "FL_SNORMS",
     "FL_TNORMS",
+    "MAX_RULE_NESTING",
     "fl_block",
     "fl_function",
     "fl_term",
@@ -173,6 +174,10 @@ def term_params(t: Term) -> tuple[str, str]:
 # ------------------------------------------------------------------------------ rules
 _TOKEN = re.compile(r"\(|\)|[^\s()]+")
 
+#: Deepest parenthesis nesting a rule may have (the parser and the engine recurse once
+#: per level; hand-written rules need a handful).
+MAX_RULE_NESTING: Final[int] = 50
+
 
 class _Parser:
     def __init__(self, text: str, err: Callable[[str, str], RuleFileError]) -> None:
@@ -180,6 +185,7 @@ class _Parser:
         self.pos = 0
         self.err = err
         self.text = text
+        self.depth = 0
 
     def peek(self) -> str | None:
         return self.tokens[self.pos] if self.pos < len(self.tokens) else None
@@ -238,7 +244,11 @@ class _Parser:
     def atom(self) -> Expression:
         if self.peek() == "(":
             self.take()
+            self.depth += 1
+            if self.depth > MAX_RULE_NESTING:
+                raise self.err(f"at most {MAX_RULE_NESTING} nested parentheses in a rule", "deeper nesting")
             e = self.expr()
+            self.depth -= 1
             if self.take("')'") != ")":
                 raise self.err("')'", self.tokens[self.pos - 1])
             return e
@@ -272,6 +282,8 @@ def parse_rule(text: str, err: Callable[[str, str], RuleFileError]) -> Rule:
                 weight = num(w)
             except ValueError:
                 raise err("a number after 'with'", w) from None
+            if not 0 <= weight <= 1:
+                raise err("a rule weight from 0 to 1 after 'with'", w)
             if p.peek() is not None:
                 raise err("the end of the rule after the weight", " ".join(p.tokens[p.pos :]))
             break

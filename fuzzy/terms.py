@@ -43,6 +43,7 @@ import ast
 import functools
 import itertools
 import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -295,8 +296,11 @@ def parse_formula(formula: str) -> tuple[ast.expr, frozenset[str]]:
     if len(formula) > 2000:
         raise ValueError(f"formula of {len(formula)} characters is too long (2000 at most)")
     try:
-        tree = ast.parse(formula.replace("^", "**"), mode="eval").body
-    except (SyntaxError, RecursionError, MemoryError, ValueError):
+        with warnings.catch_warnings():
+            # "1e" or "0b2" make Python warn before failing; the text is data, not code.
+            warnings.simplefilter("error", SyntaxWarning)
+            tree = ast.parse(formula.replace("^", "**"), mode="eval").body
+    except (SyntaxError, SyntaxWarning, RecursionError, MemoryError, ValueError):
         raise ValueError(f"formula {formula!r} is not an arithmetic expression") from None
     if _depth(tree) > 64:
         raise ValueError(f"formula {formula!r} nests deeper than 64 levels")
@@ -420,6 +424,19 @@ class Term:
             raise ValueError(f"term {self.name!r}: parameters must be finite, got {self.params}")
         if any(np.isnan(v) for v in self.params):
             raise ValueError(f"term {self.name!r}: parameters must not be NaN, got {self.params}")
+        self._check_shape()
+
+    def _check_shape(self) -> None:
+        """Refuse parameters MATLAB's own functions refuse (the shape would be undefined)."""
+        p = self.params
+        if self.kind in ("trimf", "trapmf") and any(b < a for a, b in itertools.pairwise(p)):
+            order = "a <= b <= c" if self.kind == "trimf" else "a <= b <= c <= d"
+            raise ValueError(f"term {self.name!r}: {self.kind} needs {order}, got {p}")
+        # gaussmf/gauss2mf divide by sigma^2 and gbellmf by a: zero makes 0/0 at the centre.
+        zero = {"gaussmf": (0,), "gauss2mf": (0, 2), "gbellmf": (0,)}.get(self.kind, ())
+        if any(p[i] == 0 for i in zero):
+            what = "a" if self.kind == "gbellmf" else "sigma"
+            raise ValueError(f"term {self.name!r}: {self.kind} needs {what} != 0, got {p}")
 
     @property
     def is_function(self) -> bool:

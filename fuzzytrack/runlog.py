@@ -35,6 +35,7 @@ from pathlib import Path
 from types import TracebackType, UnionType
 from typing import IO, Any, Final, Union, get_args, get_origin, get_type_hints
 
+from fuzzy.atomic import atomic_output
 from fuzzy.version import fuzzytrack_version
 
 __all__ = [
@@ -638,7 +639,7 @@ def to_csv(log: RunLog | str | Path, path: str | Path) -> Path:
     """
     run = log if isinstance(log, RunLog) else read_runlog(log)
     out = Path(path)
-    with out.open("w", encoding="utf-8", newline="") as fh:
+    with atomic_output(out) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(CSV_COLUMNS), extrasaction="ignore")
         writer.writeheader()
         for rec in run.records:

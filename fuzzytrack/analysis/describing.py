@@ -476,7 +476,10 @@ class LimitCycleAnalysis:
             a.legend()
         fig.suptitle("Crisp yaw loop: limit cycle predicted by the describing function vs simulated")
         fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.88, wspace=0.25)
-        fig.savefig(out, dpi=80)
+        from fuzzy.atomic import atomic_output
+
+        with atomic_output(out) as tmp:
+            fig.savefig(tmp, dpi=80)
         return out
 
 

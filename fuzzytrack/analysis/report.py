@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.compare import Comparison, Trace
 from fuzzytrack.analysis.html import write_html
 from fuzzytrack.analysis.replayreport import plot_replays, replay_sections
@@ -259,7 +260,8 @@ def _plot_paths(groups: dict[str, list[Trace]], path: Path) -> Path:
         ax.axis("off")
     fig.suptitle("Top view: robot paths (squares: end) and the ball (dotted)")
     _layout(fig, wspace=0.35)
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
@@ -305,7 +307,8 @@ def _plot_signals(groups: dict[str, list[Trace]], path: Path, *, rates: bool) ->
         f"(stop {_BANDS.stop_min_px:g}..{_BANDS.stop_max_px:g})"
     )
     _layout(fig, left=1.2, hspace=0.35, wspace=0.25)
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
@@ -332,12 +335,13 @@ def _plot_metrics(cmp: Comparison, path: Path) -> Path:
     np.atleast_1d(axes)[-1].set_xticks(x, scenarios, rotation=20, fontsize=_TICK_PT)
     fig.suptitle("Metrics side by side (missing bar: undefined, e.g. never acquired)")
     _layout(fig, bottom=1.0, hspace=0.45)
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
 def _write_csv(cmp: Comparison, path: Path) -> Path:
-    with path.open("w", encoding="utf-8", newline="") as fh:
+    with atomic_output(path) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["scenario", "controller", "vision", "source", *METRIC_NAMES])
         for s in cmp.runs:
@@ -438,7 +442,7 @@ def write_report(
     md += [f"![{p.stem}]({p.name})" for p in plots]
     md += ["", f"Per-run metrics: [metrics.csv]({csv_path.name})", ""]
     md_path = out / "report.md"
-    md_path.write_text("\n".join(md), encoding="utf-8")
+    write_text_atomic(md_path, "\n".join(md))
     html_path = write_html("\n".join(md), out / "report.html", title=title)
     return ReportFiles(markdown=md_path, html=html_path, csv=csv_path, plots=tuple(plots))
 

@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-__all__ = ["QUIET_OPENCV_ENV", "CliError", "main", "quiet_opencv"]
+__all__ = ["QUIET_OPENCV_ENV", "CliError", "describe_error", "main", "quiet_opencv"]
 
 #: Subcommand modules of :mod:`fuzzytrack.cli`, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -138,9 +138,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"fuzzytrack {args.command}: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, OSError) as exc:
+    except (ValueError, OSError, MemoryError, RecursionError) as exc:
         if os.environ.get("FUZZYTRACK_DEBUG"):
             raise
-        print(f"fuzzytrack {args.command}: error: {exc}", file=sys.stderr)
+        print(f"fuzzytrack {args.command}: error: {describe_error(exc)}", file=sys.stderr)
         return 1
     return code
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line for a user-facing error: ``PATH: reason`` for OS errors, never ``[Errno N]``.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The error a command raised.
+    """
+    if isinstance(exc, OSError) and exc.strerror and not isinstance(exc.args[0], str):
+        names = [str(f) for f in (exc.filename, exc.filename2) if f is not None]
+        return f"{' -> '.join(names)}: {exc.strerror}" if names else exc.strerror
+    if isinstance(exc, MemoryError):
+        return "out of memory (the input asks for more than this machine has)"
+    if isinstance(exc, RecursionError):
+        return "input nested too deeply"
+    text = str(exc).replace("\n", " ").strip()
+    return text or type(exc).__name__

@@ -21,6 +21,9 @@ __all__ = [
     "add_engine_option",
     "check_out_dir",
     "check_out_file",
+    "nonnegative_float",
+    "positive_float",
+    "positive_int",
     "prepare_run_dir",
 ]
 
@@ -140,3 +143,45 @@ def prepare_run_dir(path: str | Path, *, clean: bool, command: str) -> Path:
                 if f.is_file():
                     f.unlink()
     return p
+
+
+# Option types: argparse turns their ArgumentTypeError into a one-line usage error, exit 2
+# (the rule for every command: a bad option value is a usage error, exit 2; a bad file or
+# failed work is exit 1).
+def _number(text: str, kind: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (``nan``, ``inf``, 0 and negatives are refused)."""
+    value = _number(text, "a finite number > 0")
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0."""
+    value = _number(text, "a finite number >= 0")
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value

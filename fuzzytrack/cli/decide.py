@@ -40,13 +40,15 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack decide``."""
+    from fuzzytrack.cli import CliError
     from fuzzytrack.robot.controllers import controller_spec, make_controller, with_engine
 
     args.controller = with_engine(args.controller, args.engine)
 
     if args.rules is not None and not controller_spec(args.controller).uses_rules:
-        raise ValueError(
-            f"--rules applies only to controllers built from rules, not --controller {args.controller}"
+        raise CliError(
+            f"--rules applies only to controllers built from rules, not --controller {args.controller}",
+            code=2,  # options that do not go together: a usage error
         )
     controller = make_controller(args.controller, rules=args.rules)
     decision = controller.decide(args.x_offset, args.box_size, not args.no_ball)

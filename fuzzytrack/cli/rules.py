@@ -88,17 +88,30 @@ def register(sub: Any) -> None:
     convert.set_defaults(func=run)
 
 
+#: Most input points ``rules check`` evaluates to find where no rule fires.
+CHECK_POINTS = 20_000
+
+
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack rules ACTION``."""
-    from fuzzy import load
+    from fuzzy import read
 
     if args.action == "convert":
         return _convert(args)
-    system = load(args.file)
+    reading = read(args.file)
+    system = reading.system
     if args.action == "check":
-        return _check(system, args.file)
+        code = _check(system, args.file)
+        for c in reading.conventions:
+            print(f"convention: {c}")
+        return code
     if args.action == "show":
-        print(json.dumps(_describe_json(system)) if args.json else _describe(system))
+        if args.json:
+            print(json.dumps({**_describe_json(system), "conventions": list(reading.conventions)}))
+            return 0
+        print(_describe(system))
+        for c in reading.conventions:
+            print(f"convention: {c}")
         return 0
     from fuzzy.plotting import plot_memberships, plot_surface
 
@@ -119,9 +132,11 @@ def run(args: argparse.Namespace) -> int:
             except ValueError:
                 raise ValueError(f"--fix: expected NAME=VALUE with a number, got {pair!r}") from None
         fig = plot_surface(system, n=args.resolution, inputs=inputs, fixed=fixed, three_d=args.three_d)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    from fuzzy.atomic import atomic_output
+
     # "tight" keeps the legends placed beside the panels inside the image.
-    fig.savefig(out, dpi=110, bbox_inches="tight")
+    with atomic_output(out) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     print(f"wrote {args.out}")
     return 0
 
@@ -139,13 +154,20 @@ def _check(system: Any, file: str) -> int:
         for t in v.terms:
             if (v.name, t.name) not in used:
                 print(f"note: set {t.name!r} of {v.name!r} is used by no rule")
-    grids = np.meshgrid(
-        *[np.linspace(v.range[0], v.range[1], 101 if len(system.inputs) <= 2 else 11) for v in system.inputs]
-    )
+    n_in = len(system.inputs)
+    per_input = 101 if n_in <= 2 else 11
+    if per_input**n_in <= CHECK_POINTS:
+        axes = [np.linspace(v.range[0], v.range[1], per_input) for v in system.inputs]
+        grids = [g.ravel() for g in np.meshgrid(*axes)]
+        where = "grid points of the input ranges"
+    else:  # an 11^n grid of many inputs does not fit in memory: sample the box instead
+        rng = np.random.default_rng(0)
+        grids = [rng.uniform(v.range[0], v.range[1], CHECK_POINTS) for v in system.inputs]
+        where = "random points of the input ranges (seed 0)"
     strengths = system.activations(**{v.name: g for v, g in zip(system.inputs, grids, strict=True)})
     silent = int((strengths.max(axis=0) <= 0).sum())
     if silent:
-        print(f"note: no rule fires at {silent} of {grids[0].size} grid points of the input ranges")
+        print(f"note: no rule fires at {silent} of {grids[0].size} {where}")
     return 0
 
 
@@ -234,14 +256,19 @@ def _describe_json(system: Any) -> dict[str, Any]:
 
 
 def _convert(args: argparse.Namespace) -> int:
-    from fuzzy import load, save
+    from fuzzy import read, save
     from fuzzy.io import convert
 
     src, dest = args.source, Path(args.dest)
-    system = load(src)
-    conversion = convert(system, dest.suffix)
-    save(conversion.system, dest)
+    reading = read(src)
+    conversion = convert(reading.system, dest.suffix)
+    save(conversion.system, dest, comments=reading.comments)
     for change in conversion.changes:
         print(f"fuzzytrack rules convert: note: {change}", file=sys.stderr)
+    if reading.comments:
+        print(
+            f"fuzzytrack rules convert: kept the leading comment block ({len(reading.comments)} lines)",
+            file=sys.stderr,
+        )
     print(f"wrote {dest}")
     return 0

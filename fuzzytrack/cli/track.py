@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from fuzzytrack.cli._options import DETECTOR_CHOICES, RULES_HELP, add_engine_option
+from fuzzytrack.cli._options import (
+    DETECTOR_CHOICES,
+    RULES_HELP,
+    add_engine_option,
+    nonnegative_float,
+    positive_float,
+    positive_int,
+)
 from fuzzytrack.robot.controllers import CONTROLLER_NAMES
 
 
@@ -65,32 +72,32 @@ def register(sub: Any) -> None:
     )
     p.add_argument(
         "--frame-period-ms",
-        type=float,
+        type=positive_float,
         default=1000 / 30,
         metavar="MS",
         help="camera frame period; bounds each wait for the robot's reply (default 33.3)",
     )
     p.add_argument(
         "--ack-wait-ms",
-        type=float,
+        type=nonnegative_float,
         metavar="MS",
         help="longest wait for each status reply within its frame (default: the frame period; "
         "0: do not wait, match each reply on the next frame)",
     )
     p.add_argument(
         "--ack-timeout-ms",
-        type=float,
+        type=positive_float,
         metavar="MS",
         help="a message with no status reply after this long counts as lost (a later reply still "
         "counts, as late); default from the baud rate and frame sizes (320 ms at 9600 baud)",
     )
-    p.add_argument("--max-frames", type=int, metavar="N", help="stop after N frames")
+    p.add_argument("--max-frames", type=positive_int, metavar="N", help="stop after N frames")
     p.add_argument(
         "--realtime",
         action="store_true",
         help="play a video at its own frame rate (default: as fast as possible)",
     )
-    p.add_argument("--baud", type=int, default=9600, help="serial baud rate (default 9600)")
+    p.add_argument("--baud", type=positive_int, default=9600, help="serial baud rate (default 9600)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
 
@@ -147,14 +154,11 @@ def run(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     if args.rules is not None and not controller_spec(args.controller).uses_rules:
         raise CliError(
-            f"--rules applies only to controllers built from rules, not --controller {args.controller}"
+            f"--rules applies only to controllers built from rules, not --controller {args.controller}",
+            code=2,
         )
-    if args.frame_period_ms <= 0:
-        raise CliError(f"--frame-period-ms must be positive, got {args.frame_period_ms}")
-    if args.ack_wait_ms is not None and args.ack_wait_ms < 0:
-        raise CliError(f"--ack-wait-ms must be >= 0, got {args.ack_wait_ms}")
-    if args.ack_timeout_ms is not None and not args.ack_timeout_ms > 0:
-        raise CliError(f"--ack-timeout-ms must be positive, got {args.ack_timeout_ms}")
+    if args.on_chip and args.port == "none":
+        raise CliError("--on-chip needs a robot: the PIC decides, so --port none cannot run it", code=2)
     if args.legacy and args.on_chip:
         raise CliError("--legacy applies only without --on-chip (a crisp host controller)")
     _check_log_path(args)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from fuzzytrack.cli._options import positive_float
+
 
 def register(sub: Any) -> None:
     """Add the ``virtual-robot`` subcommand."""
@@ -26,7 +28,10 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--link", metavar="PATH", help="also make a symlink PATH to the pty device")
     p.add_argument(
-        "--duration", type=float, metavar="S", help="stop after S seconds (default: run until interrupted)"
+        "--duration",
+        type=positive_float,
+        metavar="S",
+        help="stop after S seconds (default: run until interrupted)",
     )
     p.set_defaults(func=run)
 

@@ -85,7 +85,10 @@ def run(args: argparse.Namespace) -> int:
         out["mean_held_out_recall_iou50"] = cv.mean_test_recall
         out["mean_held_out_false_positive_rate"] = cv.mean_test_false_positive_rate
     if args.out:
-        model.save(args.out)
+        from fuzzy.atomic import atomic_output
+
+        with atomic_output(args.out) as tmp:  # vision imports nothing of fuzzy: rename here
+            model.save(tmp)
         out["out"] = args.out
     if args.json:
         print(json.dumps(out))

@@ -90,7 +90,7 @@ def test_cli_decide_knows_fuzzy_fixed(capsys: pytest.CaptureFixture[str]) -> Non
         expected.left_rate,
         expected.right_rate,
     )
-    assert main(["decide", "--controller", "crisp", "--rules", "x.fis"]) == 1
+    assert main(["decide", "--controller", "crisp", "--rules", "x.fis"]) == 2  # usage (README, Reliability)
     assert "--rules applies only to controllers built from rules" in capsys.readouterr().err
 
 

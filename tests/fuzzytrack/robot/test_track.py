@@ -319,14 +319,14 @@ def test_cli_track_without_robot_prints_summary(tmp_path: Path, capsys: pytest.C
 def test_cli_track_errors_are_one_line(tmp_path: Path) -> None:
     folder = _image_folder(tmp_path / "frames", 2)
     base = [FUZZYTRACK, "track", "--source", str(folder), "--log", str(tmp_path / "x.jsonl")]
-    cases = [
-        (["--port", "none", "--rules", "x.fis"], "--rules applies only"),
-        (["--port", "/dev/no-such-tty"], "/dev/no-such-tty"),
-        (["--port", "none", "--display"], "--display needs OpenCV with GUI"),
+    cases = [  # options that do not go together are usage errors (2), the rest failed work (1)
+        (["--port", "none", "--rules", "x.fis"], "--rules applies only", 2),
+        (["--port", "/dev/no-such-tty"], "/dev/no-such-tty", 1),
+        (["--port", "none", "--display"], "--display needs OpenCV with GUI", 1),
     ]
-    for extra, message in cases:
+    for extra, message, code in cases:
         r = subprocess.run([*base, *extra], capture_output=True, text=True, timeout=120, check=False)
-        assert r.returncode == 1, (extra, r.stderr)
+        assert r.returncode == code, (extra, r.stderr)
         assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     missing = subprocess.run(
         [FUZZYTRACK, "track", "--source", str(tmp_path / "nope.mp4"), "--port", "none", "--log", "x.jsonl"],
