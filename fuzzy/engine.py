@@ -49,6 +49,10 @@ from fuzzy.terms import Term
 __all__ = ["Plan", "PlanSource", "hedge"]
 
 FloatArray = npt.NDArray[np.float64]
+
+#: Largest (subsets x knots x samples) intermediate of the exact-centroid table (160 MB of
+#: float64); larger outputs (smooth terms at high resolution) take the sampled path.
+_FAST_TABLE_CELLS: Final[int] = 20_000_000
 BoolArray = npt.NDArray[np.bool_]
 
 
@@ -370,8 +374,19 @@ class Plan:
                     act[row] = s_all[group[0]]
                 else:
                     np.max(s_all[group], axis=0, out=act[row])
+            act = np.nan_to_num(act, nan=0.0)  # a NaN input: the caller masks its outputs
             fired = np.asarray(act.max(axis=0) > 0, dtype=np.bool_)
-            return self._fast_centroid(table, act), fired
+            value = self._fast_centroid(table, act)
+            # The table's sums cancel to rounding below `empty_below`; a rule that fired that
+            # weakly (MATLAB's tipper at service 25: strength e^-50) is defuzzified by sampling,
+            # as MATLAB and fuzzylite do: any strength above the block's threshold counts.
+            weak = fired & np.isnan(value)
+            if weak.any():
+                y = self.samples[i]
+                assert y is not None
+                deg = s_all[[g for g, _, _ in concl]][:, weak]
+                value[weak] = self._sampled(ov, y, concl, np.nan_to_num(deg, nan=0.0))
+            return value, fired
         deg = s_all[[g for g, _, _ in concl]]
         for k, (_, _, c) in enumerate(concl):
             if c.hedges:
@@ -503,6 +518,8 @@ class Plan:
         knots = np.unique(np.concatenate([[0.0], ms.ravel(), [m.max()]]))
         # Merge knots that differ by rounding only (0.2 and 0.2 + 4e-16 from two formulas).
         knots = knots[np.concatenate([[True], np.diff(knots) > 1e-12])]
+        if len(subsets) * knots.size * y.size > _FAST_TABLE_CELLS:
+            return None  # the table would grow with the square of the resolution: sample instead
         # F_S(a) = sum_j min(a, m_Sj) and G_S(a) = sum_j y_j min(a, m_Sj) at every knot.
         cut = np.minimum(knots[None, :, None], ms[:, None, :])  # (S, K, N)
         f = cut.sum(axis=2)

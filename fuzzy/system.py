@@ -178,7 +178,12 @@ class FuzzySystem:
         missing = [k for k in names if k not in values]
         if missing:
             raise ValueError(f"missing input {missing[0]!r}; system {self.name!r} needs {', '.join(names)}")
-        arrays = [np.asarray(values[k], dtype=np.float64) for k in names]
+        arrays = []
+        for k in names:
+            raw = np.asarray(values[k])
+            if raw.dtype.kind not in "biuf":  # '12' (a str) or objects: refuse, never parse
+                raise ValueError(f"input {k!r}: expected numbers, got {values[k]!r:.60}")
+            arrays.append(raw.astype(np.float64))
         if all(a.ndim == 0 for a in arrays):
             shape: tuple[int, ...] = ()
             flat = [a.reshape(1) for a in arrays]
@@ -231,9 +236,18 @@ class FuzzySystem:
         Raises
         ------
         ValueError
-            For unknown or missing inputs, or shapes that do not broadcast.
+            For unknown or missing inputs, values that are not numbers (a string such as
+            ``'12'`` is refused, not parsed), or shapes that do not broadcast.
         fuzzy.errors.NoRuleFiredError
             For an output with policy ``"raise"`` where no rule fired.
+
+        Notes
+        -----
+        A NaN input (no measurement) gives NaN in every output at that point, whatever
+        the no-rule policy.  Inputs outside a variable's range are evaluated there, as
+        MATLAB's ``evalfis`` and fuzzylite do (the shapes extend beyond the range), unless
+        the variable has ``lock_range`` (fuzzylite's clamp); :meth:`outside_range` lists
+        them, and the CLI prints it as a warning.
         """
         point = self.evaluate_point(inputs)
         if point is not None:
@@ -241,6 +255,9 @@ class FuzzySystem:
         xs, shape = self._prepare(inputs)
         plan = self._plan()
         n = xs[0].shape[0]
+        missing = np.zeros(n, dtype=bool)
+        for x in xs:
+            missing |= np.isnan(x)
         if plan.has_formulas:
             # Formulas may read outputs computed before them (fuzzylite's order): whole
             # arrays, one output after another, each after its no-rule policy.
@@ -248,7 +265,7 @@ class FuzzySystem:
             done: dict[str, FloatArray] = {}
             for i, ov in enumerate(self.outputs):
                 v, f = plan.output(i, xs, strengths, done)
-                done[ov.name] = self._apply_policy(ov, v, f)
+                done[ov.name] = self._apply_policy(ov, v, f, missing)
             return {k: v.reshape(shape) for k, v in done.items()}
         values = [np.empty(n) for _ in self.outputs]
         fired = [np.empty(n, dtype=bool) for _ in self.outputs]
@@ -262,8 +279,30 @@ class FuzzySystem:
                 fired[i][start : start + _CHUNK] = f
         out: dict[str, FloatArray] = {}
         for i, ov in enumerate(self.outputs):
-            out[ov.name] = self._apply_policy(ov, values[i], fired[i]).reshape(shape)
+            out[ov.name] = self._apply_policy(ov, values[i], fired[i], missing).reshape(shape)
         return out
+
+    def outside_range(self, **inputs: npt.ArrayLike) -> tuple[str, ...]:
+        """One line per input with values outside its range (empty when all are inside).
+
+        :meth:`evaluate` evaluates such values where they are (module notes); this names
+        them, e.g. ``x_offset_px = 1e+09 is outside its range [-320, 320]``.  NaN is not
+        reported (it is no value).
+        """
+        notes: list[str] = []
+        for v in self.inputs:
+            if v.name not in inputs:
+                continue
+            a = np.asarray(inputs[v.name], dtype=np.float64)
+            out = a[(a < v.range[0]) | (a > v.range[1])]
+            if out.size:
+                shown = (
+                    f"{float(out.flat[0]):g}"
+                    if out.size == 1
+                    else f"{out.size} values (e.g. {float(out.flat[0]):g})"
+                )
+                notes.append(f"{v.name} = {shown} is outside its range [{v.range[0]:g}, {v.range[1]:g}]")
+        return tuple(notes)
 
     def evaluate_point(self, inputs: Mapping[str, Any]) -> list[float] | None:
         """Outputs at one point of plain numbers, in output order, through the scalar path.
@@ -293,8 +332,18 @@ class FuzzySystem:
                 ]
         return out
 
-    def _apply_policy(self, ov: OutputVariable, value: FloatArray, fired: BoolArray) -> FloatArray:
+    def _apply_policy(
+        self, ov: OutputVariable, value: FloatArray, fired: BoolArray, missing: BoolArray | None = None
+    ) -> FloatArray:
+        """The no-rule policy where no rule fired; NaN (no policy) where an input is NaN (``missing``)."""
         bad = ~fired | np.isnan(value)
+        if missing is not None and missing.any():
+            # A NaN input is no measurement: its outputs are NaN, not a no-rule value; they
+            # neither raise nor feed "hold" (the policy runs on the other points only).
+            out = np.full(value.shape, np.nan)
+            keep = ~missing
+            out[keep] = self._apply_policy(ov, value[keep], fired[keep])
+            return out
         if bad.any():
             if ov.no_rule == "raise":
                 raise NoRuleFiredError(ov.name, int(bad.sum()))

@@ -21,6 +21,7 @@ __all__ = [
     "add_engine_option",
     "check_out_dir",
     "check_out_file",
+    "finite_float",
     "nonnegative_float",
     "positive_float",
     "positive_int",
@@ -158,6 +159,11 @@ def _number(text: str, kind: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected {kind}, got {text!r}")
     return value
+
+
+def finite_float(text: str) -> float:
+    """A finite number (``nan`` and ``inf`` are refused)."""
+    return _number(text, "a finite number")
 
 
 def positive_float(text: str) -> float:

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from fuzzytrack.cli._options import RULES_HELP, add_engine_option
+from fuzzytrack.cli._options import RULES_HELP, add_engine_option, finite_float
 from fuzzytrack.robot.controllers import CONTROLLER_NAMES
 
 
@@ -20,14 +20,14 @@ def register(sub: Any) -> None:
     p.add_argument("--controller", choices=CONTROLLER_NAMES, default="crisp")
     p.add_argument(
         "--x-offset",
-        type=float,
+        type=finite_float,
         default=0.0,
         metavar="PX",
         help="x_offset_px: ball centre minus frame centre column (px, + is right)",
     )
     p.add_argument(
         "--box-size",
-        type=float,
+        type=finite_float,
         default=0.0,
         metavar="PX",
         help="box_size_px: width of the ball's bounding box (px)",
@@ -40,6 +40,8 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack decide``."""
+    import sys
+
     from fuzzytrack.cli import CliError
     from fuzzytrack.robot.controllers import controller_spec, make_controller, with_engine
 
@@ -51,6 +53,13 @@ def run(args: argparse.Namespace) -> int:
             code=2,  # options that do not go together: a usage error
         )
     controller = make_controller(args.controller, rules=args.rules)
+    system = getattr(controller, "system", None)
+    if system is not None and not args.no_ball:
+        for note in system.outside_range(x_offset_px=args.x_offset, box_size_px=args.box_size):
+            print(
+                f"fuzzytrack decide: warning: {note}; evaluated there (see README, Reliability)",
+                file=sys.stderr,
+            )
     decision = controller.decide(args.x_offset, args.box_size, not args.no_ball)
     out: dict[str, Any] = {
         "controller": controller.name,

@@ -124,6 +124,9 @@ def run(args: argparse.Namespace) -> int:
         try:
             controllers.append(make_controller(name, rules=args.rules))
         except (ImportError, ValueError) as exc:
+            if args.rules is not None and isinstance(exc, ValueError):
+                # a rule file the user named that cannot drive a controller is an error, not a skip
+                raise ValueError(f"--rules {args.rules}: controller {name!r} cannot use it: {exc}") from None
             if args.controller:
                 raise ValueError(f"controller {name!r} is not available: {exc}") from None
             notes.append(f"controller {name} not available here ({exc}); skipped")

@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
     system = load(args.file)
     values = _parse(args.values)
+    _warn_outside(system, values)
     outputs = system.evaluate(**values)
     strengths = system.activations(**values)
     result: dict[str, Any] = {
@@ -85,14 +86,24 @@ def run(args: argparse.Namespace) -> int:
         ],
     }
     if args.plot is not None:
+        from fuzzy.atomic import atomic_output
         from fuzzy.plotting import plot_rule_viewer
         from fuzzy.viewer import view_rules
 
         fig = plot_rule_viewer(view_rules(system, **values))
-        fig.savefig(args.plot, dpi=100)
+        with atomic_output(args.plot) as tmp:
+            fig.savefig(tmp, dpi=100)
         result["wrote"] = [str(args.plot)]
     print(json.dumps(result))
     return 0
+
+
+def _warn_outside(system: Any, values: dict[str, Any]) -> None:
+    """One stderr warning per input outside its range (evaluated there, as the engine does)."""
+    import sys
+
+    for note in system.outside_range(**values):
+        print(f"fuzzytrack eval: warning: {note}; evaluated there (see README, Reliability)", file=sys.stderr)
 
 
 def _run_csv(args: argparse.Namespace) -> int:
@@ -109,6 +120,7 @@ def _run_csv(args: argparse.Namespace) -> int:
     system = load(args.file)
     src = Path(args.csv)
     header, columns, rows = _read_table(src, system.input_names, system.output_names)
+    _warn_outside(system, {name: columns[name] for name in system.input_names})
     outputs = system.evaluate(**{name: columns[name] for name in system.input_names})
     out_names = list(system.output_names)
     buf = io.StringIO()
@@ -125,8 +137,9 @@ def _run_csv(args: argparse.Namespace) -> int:
             raise CliError("--json lists written files: use it with --out", code=2)
         sys.stdout.write(text)
         return 0
-    out = Path(args.out)
-    out.write_text(text, encoding="utf-8")
+    from fuzzy.atomic import write_text_atomic
+
+    out = write_text_atomic(args.out, text)
     print(json.dumps([str(out)]) if args.json else f"wrote {out}")
     return 0
 

@@ -386,3 +386,23 @@ def test_rules_convert_keeps_the_leading_comment_block(
         src = dest  # chain the conversions: fis -> fll -> fcl -> fis
     assert "kept the leading comment block" in capsys.readouterr().err
     assert load(src).input("service").range == (0.0, 10.0)
+
+
+def test_the_largest_resolution_evaluates_without_a_quadratic_table() -> None:
+    # Two gaussian output terms at the bound: the exact-centroid table would hold
+    # subsets x knots x samples = 3 x ~20,000 x 10,000 floats (GiBs; one gaussian at 20,001
+    # asked for 43.6 GiB before); it now samples instead.
+    text = (
+        FLL.replace("Centroid 100", f"Centroid {MAX_RESOLUTION}")
+        .replace(
+            "  term: lo Triangle 0 0 1\nRuleBlock",
+            "  term: lo Gaussian 0.3 0.2\n  term: hi Gaussian 0.6 0.2\nRuleBlock",
+        )
+        .replace(
+            "  rule: if a is lo then y is lo\n",
+            "  rule: if a is lo then y is lo\n  rule: if a is hi then y is hi\n",
+        )
+    )
+    system = loads(text, "fll")
+    y = float(system.evaluate(a=0.5)["y"])
+    assert 0.3 < y < 0.6
