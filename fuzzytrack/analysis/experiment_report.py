@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.experiments import read_rows, write_csv_atomic
 from fuzzytrack.analysis.metrics import LOWER_IS_BETTER, TASK_METRICS
 from fuzzytrack.analysis.statistics import estimate, holm, km_median, paired, success_rate
@@ -329,7 +330,8 @@ def _plot_success(
     ax.legend(loc="lower right")
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=90)
     return path
 
 
@@ -370,7 +372,8 @@ def _plot_distributions(
             ax.legend(loc="best", fontsize=8, markerscale=3)
     fig.suptitle("per-run values (dots) and medians (bars)")
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
@@ -404,7 +407,8 @@ def _plot_paired(pairs: Sequence[PairedRow], families: Sequence[str], path: Path
         if mi == 0 and combos:
             ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=90)
     return path
 
 
@@ -561,7 +565,7 @@ def build_report(
     ]
     text = "\n".join(md)
     md_path = out / "report.md"
-    md_path.write_text(text, encoding="utf-8")
+    write_text_atomic(md_path, text)
     html_path = write_html(text, out / "report.html", title=title)
     return ExperimentReport(s_csv, p_csv, md_path, html_path, plots, summary, pairs)
 

@@ -339,10 +339,9 @@ def write_csv_atomic(path: str | Path, columns: Sequence[str], rows: Iterable[Ma
     w.writerow(columns)
     for r in rows:
         w.writerow([_cell(r.get(c, "")) for c in columns])
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    tmp.write_text(buf.getvalue(), encoding="utf-8")
-    os.replace(tmp, out)
-    return out
+    from fuzzy.atomic import write_text_atomic  # the project's one atomic writer
+
+    return write_text_atomic(out, buf.getvalue())
 
 
 _BOOL_COLUMNS = {"vision", "success", "censored", "approach_contact", "ball_contact"}

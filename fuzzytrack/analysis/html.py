@@ -103,9 +103,10 @@ def write_html(markdown: str, path: str | Path, *, title: str, embed_images: boo
     Path
         ``path``.
     """
+    from fuzzy.atomic import write_text_atomic
+
     out = Path(path)
-    out.write_text(
-        markdown_to_html(markdown, title=title, base_dir=out.parent, embed_images=embed_images),
-        encoding="utf-8",
+    write_text_atomic(
+        out, markdown_to_html(markdown, title=title, base_dir=out.parent, embed_images=embed_images)
     )
     return out

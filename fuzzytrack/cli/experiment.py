@@ -179,9 +179,9 @@ def _run(args: argparse.Namespace) -> int:
         meta["firmware"] = (
             f"{args.firmware}: every controller also through the firmware (NAME+{args.firmware})"
         )
-    tmp = out / ".experiment.json.tmp"
-    tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
-    tmp.replace(out / "experiment.json")
+    from fuzzy.atomic import write_text_atomic
+
+    write_text_atomic(out / "experiment.json", json.dumps(meta, indent=2))
     labels = [*controllers, *(f"{n}+{args.firmware}" for n in controllers if args.firmware)]
     rep = build_report(res.rows, out, meta=meta, controllers=labels)
     wall = time.perf_counter() - t0
