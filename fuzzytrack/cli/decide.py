@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         )
     controller = make_controller(args.controller, rules=args.rules)
     system = getattr(controller, "system", None)
-    if system is not None and not args.no_ball:
+    if hasattr(system, "outside_range") and not args.no_ball:
         for note in system.outside_range(x_offset_px=args.x_offset, box_size_px=args.box_size):
             print(
                 f"fuzzytrack decide: warning: {note}; evaluated there (see README, Reliability)",
