@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
             code=2,  # options that do not go together: a usage error
         )
     controller = make_controller(args.controller, rules=args.rules)
-    system = getattr(controller, "system", None)
+    system: Any = getattr(controller, "system", None)
     if hasattr(system, "outside_range") and not args.no_ball:
         for note in system.outside_range(x_offset_px=args.x_offset, box_size_px=args.box_size):
             print(
