@@ -52,19 +52,22 @@ def _temp_path(path: Path) -> Path:
 
 
 @contextlib.contextmanager
-def atomic_output(path: str | Path) -> Iterator[Path]:
+def atomic_output(path: str | Path, *, keep_suffix: bool = True) -> Iterator[Path]:
     """A temporary path beside ``path`` to write to; renamed to ``path`` when the block succeeds.
 
     Parameters
     ----------
     path : str or Path
         The destination; its folder is created if missing.
+    keep_suffix : bool
+        End the temporary name with the destination's suffix, for writers that pick a
+        format by extension (``Figure.savefig``); otherwise it ends in ``.tmp``, so that a
+        run killed mid-write leaves nothing a ``*.csv`` glob would pick up.
 
     Yields
     ------
     Path
-        Where to write (same folder and suffix-preserving name, so writers that pick a format
-        by extension, such as ``Figure.savefig``, see the destination's suffix).
+        Where to write: a hidden name in the destination's folder.
 
     Raises
     ------
@@ -77,7 +80,9 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         dest.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise FileWriteError(dest, _reason(exc)) from None
-    tmp = _temp_path(dest).with_suffix(f".tmp{dest.suffix}")
+    tmp = _temp_path(dest)
+    if keep_suffix and dest.suffix:
+        tmp = tmp.with_suffix(f".tmp{dest.suffix}")
     try:
         yield tmp
         os.replace(tmp, dest)
@@ -108,7 +113,7 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
         Naming ``path``; its old content is kept.
     """
     dest = Path(path)
-    with atomic_output(dest) as tmp:
+    with atomic_output(dest, keep_suffix=False) as tmp:
         _write(tmp, text)
     return dest
 

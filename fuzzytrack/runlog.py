@@ -639,7 +639,7 @@ def to_csv(log: RunLog | str | Path, path: str | Path) -> Path:
     """
     run = log if isinstance(log, RunLog) else read_runlog(log)
     out = Path(path)
-    with atomic_output(out) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
+    with atomic_output(out, keep_suffix=False) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(CSV_COLUMNS), extrasaction="ignore")
         writer.writeheader()
         for rec in run.records:

@@ -341,7 +341,7 @@ def _plot_metrics(cmp: Comparison, path: Path) -> Path:
 
 
 def _write_csv(cmp: Comparison, path: Path) -> Path:
-    with atomic_output(path) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
+    with atomic_output(path, keep_suffix=False) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["scenario", "controller", "vision", "source", *METRIC_NAMES])
         for s in cmp.runs:
