@@ -102,6 +102,19 @@ def _sources() -> list[tuple[str, str]]:
 SOURCES = _sources()
 
 
+def _warm_up() -> None:
+    """Parse one seed per format before timing: the first call imports the readers and
+    compiles their regular expressions, which must not count against the deadline."""
+    done: set[str] = set()
+    for suffix, text in SOURCES:
+        if suffix not in done:
+            done.add(suffix)
+            try:
+                loads(text, suffix, file=f"seed{suffix}")
+            except RuleFileError:
+                pass
+
+
 @st.composite
 def mutants(draw: st.DrawFn) -> tuple[str, str]:
     suffix, text = draw(st.sampled_from(SOURCES))
@@ -122,6 +135,9 @@ def mutants(draw: st.DrawFn) -> tuple[str, str]:
         else:  # one piece many times: the inputs that were quadratic
             text = text[:i] + piece * draw(st.integers(2, 25)) + text[i:]
     return suffix, text
+
+
+_warm_up()
 
 
 @settings(
