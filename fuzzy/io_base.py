@@ -38,9 +38,10 @@ class LineErrors:
 
     def __call__(self, line: int | None, expected: str, got: str | None = None) -> RuleFileError:
         """The error at ``line`` (None: the whole file); ``got`` is cut to :data:`GOT_CHARS`."""
-        if got is not None and len(got) > GOT_CHARS:
-            got = got[: GOT_CHARS - 3] + "..."
-        msg = f"expected {expected}" + (f", got {got!r}" if got is not None else "")
+        quoted = None if got is None else repr(got)
+        if quoted is not None and len(quoted) > GOT_CHARS:  # cut after escaping (\U0001da8c is 10)
+            quoted = quoted[: GOT_CHARS - 4] + "...'"
+        msg = f"expected {expected}" + (f", got {quoted}" if quoted is not None else "")
         return RuleFileError(msg, file=self.file, line=line, expected=expected)
 
     def at(self, line: int) -> Callable[[str, str], RuleFileError]:
