@@ -35,6 +35,7 @@ import numpy as np
 
 from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.experiments import read_rows, write_csv_atomic
+from fuzzytrack.analysis.html import markdown_table
 from fuzzytrack.analysis.metrics import LOWER_IS_BETTER, TASK_METRICS
 from fuzzytrack.analysis.statistics import estimate, holm, km_median, paired, success_rate
 
@@ -293,12 +294,6 @@ def _digits(metric: str) -> int:
     )
 
 
-def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
-
-
 def _colour(i: int) -> str:
     return ["tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown"][i % 6]
 
@@ -510,7 +505,7 @@ def build_report(
                 f"{_f(t.estimate)} s; {t.detail.split('; ')[1]}"
             )
         srows.append(cells)
-    md += [_md_table(head, srows), "", "## Metrics (mean [95 % bootstrap CI]; rates [Wilson CI])", ""]
+    md += [markdown_table(head, srows), "", "## Metrics (mean [95 % bootstrap CI]; rates [Wilson CI])", ""]
     metric_cols = [h for h in HEADLINE if h != "success"]
     for fam in families:
         md += [f"### {fam}", ""]
@@ -524,7 +519,7 @@ def build_report(
                     "-" if s is None else f"{_f(s.estimate, d)} [{_f(s.ci_low, d)}, {_f(s.ci_high, d)}]"
                 )
             trows.append(cells)
-        md += [_md_table(["controller", *metric_cols], trows), ""]
+        md += [markdown_table(["controller", *metric_cols], trows), ""]
     md += [
         "## Distributions",
         "",
@@ -553,7 +548,7 @@ def build_report(
         if p.metric in HEADLINE
     ]
     md += [
-        _md_table(
+        markdown_table(
             ["family", "pair", "metric", "median diff [CI]", "p", "p Holm", "Cliff's delta", "n"], prows
         ),
         "",

@@ -11,9 +11,10 @@ from __future__ import annotations
 import base64
 import html
 import mimetypes
+from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["REPORT_STYLE", "embed_image", "markdown_to_html", "write_html"]
+__all__ = ["REPORT_STYLE", "embed_image", "markdown_table", "markdown_to_html", "write_html"]
 
 #: The stylesheet every report page carries (inline: the file stands alone).
 REPORT_STYLE = (
@@ -23,6 +24,18 @@ REPORT_STYLE = (
     "td:first-child,th:first-child,td:nth-child(2),th:nth-child(2){text-align:left}"
     "th{background:#eee}img{max-width:100%}code{background:#f4f4f4;padding:0 2px}"
 )
+
+
+def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A GFM pipe table: one header row, the delimiter row, then ``rows``.
+
+    A ``|`` inside a cell is escaped so that it cannot split the cell (GFM's rule).
+    """
+
+    def line(cells: Sequence[str]) -> str:
+        return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+
+    return "\n".join([line(headers), "|" + "|".join("---" for _ in headers) + "|", *(line(r) for r in rows)])
 
 
 def embed_image(path: str | Path) -> str:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzytrack.analysis.html import write_html
+from fuzzytrack.analysis.html import markdown_table, write_html
 from fuzzytrack.analysis.realruns import METRICS, RealComparison, RealRun
 
 __all__ = ["RealReportFiles", "format_real_table", "real_markdown", "write_real_report"]
@@ -29,12 +29,6 @@ class RealReportFiles:
     html: Path
     csv: Path
     plots: tuple[Path, ...]
-
-
-def _md_table(headers: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
 
 
 def _label(run: RealRun, i: int) -> str:
@@ -104,7 +98,7 @@ def real_markdown(
             ]
         )
     md += [
-        _md_table(
+        markdown_table(
             [
                 "run",
                 "log",
@@ -136,7 +130,7 @@ def real_markdown(
                 ),
             ]
         )
-    md += [_md_table(heads, mrows), ""]
+    md += [markdown_table(heads, mrows), ""]
     md += [
         "Acquisitions (censored: lost again or cut by the end before centring, left out of the re-centre "
         "time): "
@@ -165,7 +159,7 @@ def real_markdown(
             ]
             for p in cmp.paired
         ]
-        md += [_md_table(["metric", "difference", "mean [95 % CI]", "segments"], prow), ""]
+        md += [markdown_table(["metric", "difference", "mean [95 % CI]", "segments"], prow), ""]
     elif len(cmp.runs) >= 2:
         md += [
             "## Paired by segment",

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzytrack.analysis.html import write_html
+from fuzzytrack.analysis.html import markdown_table, write_html
 from fuzzytrack.analysis.replay import CANNOT_SHOW, DIRECTIONS, LogReplay
 
 __all__ = [
@@ -35,12 +35,6 @@ class ReplayReportFiles:
     html: Path
     csv: Path
     plots: tuple[Path, ...]
-
-
-def _md_table(headers: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
 
 
 def _pair_rows(rp: LogReplay) -> list[list[str]]:
@@ -104,7 +98,7 @@ def replay_sections(replays: Sequence[LogReplay], *, level: int = 2) -> list[str
             "Wheel-rate vectors compared frame by frame (|difference| in fractions of the maximum step "
             f"rate; turn direction from (left_rate - right_rate)/2 with a dead zone of ±{rp.dead_zone:g}):",
             "",
-            _md_table(
+            markdown_table(
                 [
                     "pair",
                     "mean rate-vector difference",
@@ -119,7 +113,7 @@ def replay_sections(replays: Sequence[LogReplay], *, level: int = 2) -> list[str
             md += [
                 f"Turn directions, {p.a} (rows) against {p.b} (columns):",
                 "",
-                _md_table(
+                markdown_table(
                     [f"{p.a} \\ {p.b}", *DIRECTIONS],
                     [[d, *(str(v) for v in p.directions[i])] for i, d in enumerate(DIRECTIONS)],
                 ),

@@ -19,7 +19,7 @@ import numpy as np
 
 from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.compare import Comparison, Trace
-from fuzzytrack.analysis.html import write_html
+from fuzzytrack.analysis.html import markdown_table, write_html
 from fuzzytrack.analysis.replayreport import plot_replays, replay_sections
 from fuzzytrack.sim.metrics import METRIC_NAMES, MetricSettings
 
@@ -167,12 +167,6 @@ def format_table(cmp: Comparison) -> str:
         if i == 0:
             lines.append("  ".join("-" * w for w in widths))
     return "\n".join(lines)
-
-
-def _md_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    out = ["| " + " | ".join(headers) + " |", "|" + "|".join("---" for _ in headers) + "|"]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
 
 
 def _by_scenario(traces: Sequence[Trace]) -> dict[str, list[Trace]]:
@@ -389,7 +383,7 @@ def write_report(
     if preamble:
         md += [preamble, ""]
     if cmp.runs:
-        md += ["## Metrics", "", _md_table(_headers(words=True), _rows(cmp)), ""]
+        md += ["## Metrics", "", markdown_table(_headers(words=True), _rows(cmp)), ""]
     if cmp.claims:
         held = sum(c.holds for c in cmp.claims)
         md += [
@@ -417,7 +411,7 @@ def write_report(
             for c in cmp.claims
         ]
         md += [
-            _md_table(
+            markdown_table(
                 [
                     "scenario",
                     "fuzzy",

@@ -10,13 +10,22 @@ from pathlib import Path
 import pytest
 
 from fuzzytrack.analysis.compare import Comparison, RunSummary
-from fuzzytrack.analysis.html import embed_image, markdown_to_html, write_html
+from fuzzytrack.analysis.html import embed_image, markdown_table, markdown_to_html, write_html
 from fuzzytrack.analysis.report import write_report
 from fuzzytrack.sim.metrics import RunMetrics
 
 PNG_1PX = base64.b64decode(
     "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNk+M9QDwADhgGAWjR9awAAAABJRU5ErkJggg=="
 )
+
+
+def test_markdown_table_keeps_a_pipe_inside_a_cell() -> None:
+    # The crisp window's "|x| <= 70 px" used to split its cell in two (GFM pipe tables).
+    md = markdown_table(["rule", "value"], [["|x| <= 70 px", "F"], ["box > 230 px", "B"]])
+    page = markdown_to_html(md, title="t", embed_images=False)
+    assert page.count("<tr>") == 3
+    assert page.count("<td>") + page.count("<td ") == 4
+    assert "|x| &lt;= 70 px" in page
 
 
 def test_tables_have_no_separator_row_and_cells_keep_their_text() -> None:
