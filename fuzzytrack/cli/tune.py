@@ -29,7 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
             "RULES (a rule file) tunes the sets' vertices and output positions, evaluated through the "
             "fixed-point tables; 'crisp' tunes the crisp letter rates (paper thresholds); 'linear' the "
             "linear controller's gains.  Writes DIR/tuned.fis (rules) or DIR/tuned.json (crisp, linear) "
-            "with provenance, DIR/history.csv and DIR/convergence.png.  The objective is documented in "
+            "with provenance, DIR/history.csv, DIR/convergence.png and, for rules, DIR/codegen/ (the tuned "
+            "tables and their error report).  The objective is documented in "
             "fuzzytrack.analysis.tuning."
         ),
     )
@@ -80,7 +81,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     p.set_defaults(func=run)
 
 
-_OUTPUTS = ("tuned.fis", "tuned.json", "history.csv", "convergence.png")
+_OUTPUTS = ("tuned.fis", "tuned.json", "history.csv", "convergence.png", "codegen")
 
 
 def _plot(history: list[dict[str, Any]], path: object, title: str) -> None:
@@ -211,6 +212,20 @@ def run(args: argparse.Namespace) -> int:
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(target)
     wrote.append(target)
+    codegen_line = ""
+    if isinstance(space, FuzzySpace):
+        # The tuned tables as `fuzzytrack codegen` generates them, with their error report.
+        from codegen.generate import generate
+        from codegen.grid import parse_grid
+
+        gen = generate(target, out / "codegen", grid=parse_grid(args.grid), method=args.fit, progress=False)
+        wrote.extend(gen.files)
+        worst = gen.report.max_error_pct
+        codegen_line = f"; tables {args.grid} ({args.fit}): max error {worst:.2f} % of the range " + (
+            "(within 1 %)"
+            if worst <= 1.0
+            else "(above 1 %: `fuzzytrack codegen --max-error 1%` finds a grid)"
+        )
     wrote.append(write_csv_atomic(out / "history.csv", HISTORY_COLUMNS, res.history))
     _plot(
         res.history,
@@ -221,7 +236,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"train objective {res.train_initial:.4f} -> {res.train_best:.4f}, validation "
         f"{res.validation_initial:.4f} -> {res.validation_best:.4f}; {res.evaluations} evaluations in "
-        f"{res.generations} generations, {res.wall_s:.1f} s ({res.stopped})"
+        f"{res.generations} generations, {res.wall_s:.1f} s ({res.stopped}){codegen_line}"
     )
     for w in wrote:
         print(f"wrote {w}", file=sys.stderr)

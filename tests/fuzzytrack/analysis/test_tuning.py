@@ -132,7 +132,9 @@ def test_objective_is_the_documented_weighted_sum() -> None:
     assert objective(rows, {"f": 10.0}, ObjectiveWeights()) == pytest.approx((first + second) / 2)
 
 
-def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(tmp_path: Path) -> None:
+def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """On a toy family, CMA-ES beats the start on train; tuned.fis reads back with its provenance."""
     out = tmp_path / "run"
     code = main(
@@ -154,6 +156,9 @@ def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(tmp_path: Path
     assert "toy.toml" in prov["spec"] and "through=fuzzy-fixed" in prov["settings"]
     assert prov["train objective"].startswith("start ") and "validation objective" in prov
     assert (out / "convergence.png").stat().st_size > 0
+    report = json.loads((out / "codegen" / "report.json").read_text())
+    assert report["rules"]["path"].endswith("tuned.fis") and report["grid"] == "17x17"
+    assert "max error" in capsys.readouterr().out
     # The tuned rule base is what a controller built from the file runs.
     from fuzzytrack.robot.controllers import make_controller
 
