@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.html import markdown_table, write_html
 from fuzzytrack.analysis.realruns import METRICS, RealComparison, RealRun
 
@@ -227,7 +228,8 @@ def _plot_signals(cmp: RealComparison, path: Path) -> Path:
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc="upper right")
     fig.suptitle("What each controller saw (grey: centre and stop bands) and its turn command")
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
@@ -254,12 +256,13 @@ def _plot_metrics(cmp: RealComparison, path: Path) -> Path:
         ax.axis("off")
     fig.suptitle("Metrics per run with 95 % block-bootstrap CIs")
     fig.subplots_adjust(hspace=0.5, wspace=0.3)
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
 def _write_csv(cmp: RealComparison, path: Path) -> Path:
-    with path.open("w", encoding="utf-8", newline="") as fh:
+    with atomic_output(path, keep_suffix=False) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["run", "log", "controller", "metric", "estimate", "ci_low", "ci_high", "n", "block"])
         for i, r in enumerate(cmp.runs):
@@ -290,6 +293,6 @@ def write_real_report(
     csv_path = _write_csv(cmp, out / "metrics.csv")
     md = real_markdown(cmp, title=title, plots=plots, csv_name=csv_path.name)
     md_path = out / "report.md"
-    md_path.write_text(md, encoding="utf-8")
+    write_text_atomic(md_path, md)
     html_path = write_html(md, out / "report.html", title=title)
     return RealReportFiles(markdown=md_path, html=html_path, csv=csv_path, plots=plots)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.html import markdown_table, write_html
 from fuzzytrack.analysis.replay import CANNOT_SHOW, DIRECTIONS, LogReplay
 
@@ -153,12 +154,13 @@ def plot_replays(replays: Sequence[LogReplay], path: Path) -> Path:
         for a in (a0, a1):
             a.grid(alpha=0.3)
     fig.subplots_adjust(hspace=0.6, wspace=0.25)
-    fig.savefig(path, dpi=80)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=80)
     return path
 
 
 def _write_csv(replays: Sequence[LogReplay], path: Path) -> Path:
-    with path.open("w", encoding="utf-8", newline="") as fh:
+    with atomic_output(path, keep_suffix=False) as tmp, tmp.open("x", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["log", "subject", "figure", "estimate", "ci_low", "ci_high"])
         for rp in replays:
@@ -181,6 +183,6 @@ def write_replay_report(
     csv_path = _write_csv(replays, out / "replay.csv")
     md = replay_markdown(replays, title=title, plots=plots, csv_name=csv_path.name)
     md_path = out / "report.md"
-    md_path.write_text(md, encoding="utf-8")
+    write_text_atomic(md_path, md)
     html_path = write_html(md, out / "report.html", title=title)
     return ReplayReportFiles(markdown=md_path, html=html_path, csv=csv_path, plots=plots)

@@ -181,9 +181,11 @@ def export_html(folder: Path, out_dir: Path, *, names: list[str], progress: bool
             except nbclient.exceptions.CellExecutionError as exc:
                 first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
                 raise ValueError(f"{folder / name}: a cell failed: {first}") from None
+            from fuzzy.atomic import write_text_atomic
+
             body, _ = HTMLExporter().from_notebook_node(nb)
             path = out_dir / (Path(name).stem + ".html")
-            path.write_text(body, encoding="utf-8")
+            write_text_atomic(path, body)
             written.append(path)
     finally:
         for k, v in saved.items():

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -271,3 +274,37 @@ def test_shared_video_pair_report_gives_every_figure_a_ci(
         figures += list(r["rate_tv_per_s"].values())
         for f in figures:
             assert None not in f.values() and f["ci_low"] <= f["estimate"] <= f["ci_high"]
+
+
+def test_report_under_a_file_size_limit_keeps_the_old_report(tmp_path: Path) -> None:
+    """Issue 16 item 16: a failed report write names the file and leaves the previous report."""
+    a = _log(tmp_path / "crisp.jsonl", x=[0.0, 10.0, None, 5.0] * 10)
+    b = _log(tmp_path / "fuzzy.jsonl", x=[0.0, 5.0, None, 2.0] * 10, controller="fuzzy")
+    out = tmp_path / "out"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {"report.md", "report.html", "metrics.csv", "signals.png"} <= set(old)
+    script = textwrap.dedent(
+        """
+        import resource, sys
+        from fuzzytrack.cli import main
+        resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+        sys.exit(main(["compare", sys.argv[1], sys.argv[2], "--out", sys.argv[3]]))
+        """
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", script, str(a), str(b), str(out)],
+        capture_output=True,
+        text=True,
+        cwd=Path(__file__).resolve().parents[3],
+        timeout=300,
+    )
+    assert r.returncode == 1, r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert str(out) in last and "File too large" in last and "Errno" not in last, r.stderr
+    # A file at or over the limit cannot have been rewritten: it must still hold the old bytes.
+    assert any(len(v) >= 4096 for v in old.values())
+    for p in out.iterdir():
+        assert not p.name.endswith(".tmp") and not p.name.startswith("."), p.name
+        if p.name in old and p.stat().st_size >= 4096:
+            assert p.read_bytes() == old[p.name], p.name
