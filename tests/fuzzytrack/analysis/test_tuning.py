@@ -237,3 +237,40 @@ def _exit(argv: list[str]) -> int:
     with pytest.raises(SystemExit) as exc:
         main(argv)
     return int(exc.value.code or 0)
+
+
+def test_same_tuning_on_a_dask_localcluster(tmp_path: Path) -> None:
+    """The same command on a Dask LocalCluster gives the same history as in-process (deterministic)."""
+    from distributed import LocalCluster
+
+    spec = str(_spec(tmp_path))
+    common = ["--budget", "5", "--popsize", "4", "--train-seeds", "1", "--validation-seeds", "1", "--quiet"]
+    assert (
+        main(["tune", "crisp", "--spec", spec, "--out", str(tmp_path / "inline"), "--workers", "1", *common])
+        == 0
+    )
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+    ) as cluster:
+        address = cluster.scheduler_address.removeprefix("tcp://")
+        argv = [
+            "tune",
+            "crisp",
+            "--spec",
+            spec,
+            "--out",
+            str(tmp_path / "dask"),
+            "--executor",
+            f"dask://{address}",
+        ]
+        assert main([*argv, *common]) == 0
+
+    def scores(folder: str) -> list[tuple[str, str, str]]:
+        with (tmp_path / folder / "history.csv").open() as fh:
+            return [(h["evaluations"], h["best_train"], h["validation"]) for h in csv.DictReader(fh)]
+
+    assert scores("inline") == scores("dask") and len(scores("dask")) == 2
+    assert (
+        json.loads((tmp_path / "inline" / "tuned.json").read_text())["rates"]
+        == json.loads((tmp_path / "dask" / "tuned.json").read_text())["rates"]
+    )
