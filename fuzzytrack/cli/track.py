@@ -140,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
+    from fuzzy.decision import CommandRates
     from fuzzytrack.cli import CliError
     from fuzzytrack.robot.backends.host import HostFirmware
     from fuzzytrack.robot.controllers import controller_spec, make_controller, with_engine
@@ -174,7 +175,19 @@ def run(args: argparse.Namespace) -> int:
     detector = _make_detector(args.detector, args.ball_model)
     source = open_source(args.source)
     display = _opencv_display() if args.display else None
-    mode = default_mode(controller.kind, on_chip=args.on_chip, legacy=args.legacy)
+    # The chip's letter rates are the shipped CommandRates (firmware/src, checked by the protocol tests).
+    chip_rates = getattr(controller, "rates", CommandRates()) == CommandRates()
+    if args.on_chip and controller.kind == "letters" and not chip_rates:
+        raise CliError(
+            f"--on-chip runs the chip's own crisp rule and letter rates: --controller {args.controller} "
+            "has other rates (leave out --on-chip to send them as rate frames)"
+        )
+    try:
+        mode = default_mode(
+            controller.kind, on_chip=args.on_chip, legacy=args.legacy, chip_letter_rates=chip_rates
+        )
+    except ValueError as exc:
+        raise CliError(f"--legacy: {exc}") from None
     Path(args.log).parent.mkdir(parents=True, exist_ok=True)
 
     robot: VirtualRobot | None = None

@@ -96,16 +96,27 @@ class DetectorLike(Protocol):
     def detect(self, image: Any) -> Detection: ...
 
 
-def default_mode(kind: ControllerKind, *, on_chip: bool, legacy: bool = False) -> Mode:
+def default_mode(
+    kind: ControllerKind, *, on_chip: bool, legacy: bool = False, chip_letter_rates: bool = True
+) -> Mode:
     """``on-chip`` when asked; else ``command`` for letters (``legacy`` when asked), ``rates`` for rates.
 
     ``kind`` is the controller's :attr:`fuzzy.controller.Controller.kind`: the crisp
-    controller decides command letters, the fuzzy ones wheel rates.
+    controller decides command letters, the fuzzy ones wheel rates.  A letter controller
+    whose letter rates are not the chip's own (``chip_letter_rates=False``, e.g.
+    ``crisp-tuned``) sends its rates: a letter would make the chip drive its shipped rates.
+
+    Raises
+    ------
+    ValueError
+        For ``legacy`` with letter rates that are not the chip's (the paper's bytes carry no rates).
     """
     if on_chip:
         return "on-chip"
-    if kind == "letters":
+    if kind == "letters" and chip_letter_rates:
         return "legacy" if legacy else "command"
+    if legacy:
+        raise ValueError("legacy bytes carry only a letter: these letter rates are not the chip's")
     return "rates"
 
 

@@ -123,3 +123,34 @@ def test_experiment_controllers_carry_their_own_files() -> None:
     }
     with pytest.raises(ValueError, match="given twice"):
         controllers_from_names(["linear", "linear@x.json"])
+
+
+def test_tuned_letter_rates_go_on_the_wire_as_rates(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A crisp-tuned letter would make the chip drive its shipped rates: track sends rate frames."""
+    import cv2
+
+    from fuzzytrack.robot.track import default_mode
+    from fuzzytrack.runlog import read_runlog
+    from tests.fuzzytrack.helpers import synthetic_frames
+
+    p = tmp_path / "crisp.json"
+    p.write_text(dumps_params("crisp-tuned", {"L": (-0.1, 0.3), "R": (0.3, -0.1)}, {}), encoding="utf-8")
+    assert default_mode("letters", on_chip=False, chip_letter_rates=False) == "rates"
+    with pytest.raises(ValueError, match="not the chip's"):
+        default_mode("letters", on_chip=False, legacy=True, chip_letter_rates=False)
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for i, f in enumerate(synthetic_frames(3)):
+        cv2.imwrite(str(frames / f"{i:03d}.png"), f.image)
+    log = tmp_path / "run.jsonl"
+    args = ["track", "--source", str(frames), "--port", "none", "--controller", "crisp-tuned"]
+    assert main([*args, "--rules", str(p), "--log", str(log)]) == 0
+    assert read_runlog(log).header.mode == "rates"
+    # The shipped rates are the chip's own: command frames as for crisp.
+    assert main([*args, "--log", str(tmp_path / "shipped.jsonl")]) == 0
+    assert read_runlog(tmp_path / "shipped.jsonl").header.mode == "command"
+    chip = ["track", "--source", str(frames), "--port", "loop://", "--controller", "crisp-tuned", "--on-chip"]
+    assert main([*chip, "--rules", str(p), "--log", str(tmp_path / "chip.jsonl")]) == 1
+    assert "has other rates" in capsys.readouterr().err
