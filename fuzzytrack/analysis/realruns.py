@@ -475,7 +475,8 @@ def log_gaps(log: RunLog, *, settings: LogSettings | None = None) -> list[Gap]:
 
 def _facts(log: RunLog, s: Series, base: str, rate_source: str) -> RunFacts:
     h = log.header
-    fw = h.extra.get("firmware")
+    # ``track`` logs the robot's identify reply (firmware, protocol version, tables hash) as "robot".
+    fw = h.extra.get("firmware") or h.extra.get("robot")
     firmware = (
         str(fw) if fw else ("virtual robot (host model)" if h.extra.get("virtual_robot") else "not recorded")
     )

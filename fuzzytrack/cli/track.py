@@ -172,6 +172,10 @@ def run(args: argparse.Namespace) -> int:
     if args.legacy and controller.kind != "letters":
         raise CliError(f"--legacy sends command letters: --controller {args.controller} decides wheel rates")
     rule_file = args.rules if args.rules is not None else getattr(controller, "rule_file", None)
+    if rule_file is None and controller_spec(args.controller).packaged_rules:
+        from fuzzy import default_rules_path
+
+        rule_file = default_rules_path()  # the log names the packaged rule base and its sha256
     detector = _make_detector(args.detector, args.ball_model)
     source = open_source(args.source)
     display = _opencv_display() if args.display else None

@@ -58,19 +58,28 @@ class ControllerSpec:
         Whether the controller is built from a rule file (``--rules`` applies).
     summary : str
         One line for help texts.
+    packaged_rules : bool
+        Whether ``factory(None)`` builds it from the packaged rule base
+        (:func:`fuzzy.default_rules_path`), so that a run log can name that file and its hash.
     """
 
     name: str
     factory: Callable[[str | Path | None], Controller]
     uses_rules: bool
     summary: str
+    packaged_rules: bool = False
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}
 
 
 def register_controller(
-    name: str, factory: Callable[[str | Path | None], Controller], *, uses_rules: bool, summary: str
+    name: str,
+    factory: Callable[[str | Path | None], Controller],
+    *,
+    uses_rules: bool,
+    summary: str,
+    packaged_rules: bool = False,
 ) -> ControllerSpec:
     """Add a controller to the registry.
 
@@ -81,7 +90,9 @@ def register_controller(
     """
     if name in _REGISTRY:
         raise ValueError(f"controller {name!r} is already registered")
-    spec = ControllerSpec(name=name, factory=factory, uses_rules=uses_rules, summary=summary)
+    spec = ControllerSpec(
+        name=name, factory=factory, uses_rules=uses_rules, summary=summary, packaged_rules=packaged_rules
+    )
     _REGISTRY[name] = spec
     return spec
 
@@ -183,15 +194,22 @@ def _linear(rules: str | Path | None) -> Controller:
 
 
 register_controller("crisp", _crisp, uses_rules=False, summary="the paper's crisp thresholds")
-register_controller("fuzzy", _fuzzy, uses_rules=True, summary="the fuzzy inference system")
 register_controller(
-    "fuzzy-fixed", _fuzzy_fixed, uses_rules=True, summary="the PIC tables' fixed-point model (codegen)"
+    "fuzzy", _fuzzy, uses_rules=True, summary="the fuzzy inference system", packaged_rules=True
+)
+register_controller(
+    "fuzzy-fixed",
+    _fuzzy_fixed,
+    uses_rules=True,
+    summary="the PIC tables' fixed-point model (codegen)",
+    packaged_rules=True,
 )
 register_controller(
     "fuzzy-skfuzzy",
     _fuzzy_skfuzzy,
     uses_rules=True,
     summary="the fuzzy inference system evaluated by scikit-fuzzy (slow; a cross-check)",
+    packaged_rules=True,
 )
 register_controller(
     "crisp-tuned",

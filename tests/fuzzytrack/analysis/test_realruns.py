@@ -308,3 +308,23 @@ def test_report_under_a_file_size_limit_keeps_the_old_report(tmp_path: Path) -> 
         assert not p.name.endswith(".tmp") and not p.name.startswith("."), p.name
         if p.name in old and p.stat().st_size >= 4096:
             assert p.read_bytes() == old[p.name], p.name
+
+
+def test_facts_name_the_firmware_from_the_identify_reply(tmp_path: Path) -> None:
+    """``track`` logs the robot's identify reply as header extra "robot"; the report names it."""
+    path = tmp_path / "run.jsonl"
+    header = RunHeader(
+        controller="crisp",
+        source="video.mp4",
+        frame_width=640,
+        frame_height=480,
+        detector="paper",
+        port="/dev/ttyUSB0",
+        extra={"robot": "fuzzytrack 16f877a, protocol 2, tables 0a1b2c3d, framed-only"},
+    )
+    with RunLogWriter(path, header) as w:
+        for k in range(5):
+            w.write(FrameRecord(t_s=k * DT, frame_index=k, found=True, x_offset_px=0.0, box_size_px=150.0))
+        w.event(0.5, "stop", "end of source", frame_index=4)
+    facts = analyse_log(read_real_log(path)).facts
+    assert facts.firmware == "fuzzytrack 16f877a, protocol 2, tables 0a1b2c3d, framed-only"

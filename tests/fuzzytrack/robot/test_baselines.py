@@ -154,3 +154,28 @@ def test_tuned_letter_rates_go_on_the_wire_as_rates(
     chip = ["track", "--source", str(frames), "--port", "loop://", "--controller", "crisp-tuned", "--on-chip"]
     assert main([*chip, "--rules", str(p), "--log", str(tmp_path / "chip.jsonl")]) == 1
     assert "has other rates" in capsys.readouterr().err
+
+
+def test_track_log_names_the_packaged_rule_base_and_its_hash(tmp_path: Path) -> None:
+    """Without --rules a fuzzy run still says which rule file it ran (the packaged one) and its sha256."""
+    import hashlib
+
+    import cv2
+
+    from fuzzy import default_rules_path
+    from fuzzytrack.runlog import read_runlog
+    from tests.fuzzytrack.helpers import synthetic_frames
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for i, f in enumerate(synthetic_frames(2)):
+        cv2.imwrite(str(frames / f"{i:03d}.png"), f.image)
+    log = tmp_path / "run.jsonl"
+    base = ["track", "--source", str(frames), "--port", "none"]
+    assert main([*base, "--controller", "fuzzy-fixed", "--log", str(log)]) == 0
+    header = read_runlog(log).header
+    assert header.rule_file == str(default_rules_path())
+    assert header.rule_sha256 == hashlib.sha256(default_rules_path().read_bytes()).hexdigest()
+    # crisp has no rule file, and says none.
+    assert main([*base, "--controller", "crisp", "--log", str(tmp_path / "c.jsonl")]) == 0
+    assert read_runlog(tmp_path / "c.jsonl").header.rule_file is None
