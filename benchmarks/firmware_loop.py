@@ -1,6 +1,6 @@
 """Firmware-in-the-loop speed: the host-built firmware loop against the Python loop, in one run.
 
-    .venv/bin/python benchmarks/firmware_loop.py [--controller fuzzy-fixed] [--repeat 1] [--json]
+    .venv/bin/python benchmarks/firmware_loop.py [--controller fuzzy-fixed] [--repeat 1] [--gpsim] [--json]
 
 Every named (vision-free) scenario once through
 
@@ -9,10 +9,16 @@ Every named (vision-free) scenario once through
   each stepped for the longest one's frames);
 * the firmware loop, :func:`fuzzytrack.sim.firmware_loop.simulate_firmware` with the host
   build (``libfwhost``): measurement frames at 9600 baud, the chip's 5 kHz tick, step
-  counters read every 2 ms.
+  counters read every 2 ms;
+* with ``--gpsim``, the gpsim loop: the same, with the SDCC-built 16F877A hex in gpsim
+  (instruction cycles at 20 MHz / 4, STEP edges counted from gpsim's port-write log).
 
 Each reports simulated seconds per CPU second of this process (``time.process_time``: per
 core, whatever else the machine does) and the firmware loop's ratio to each Python loop.
+The gpsim loop runs in two processes (this one and gpsim, each on its own core when one is
+free), so it reports simulated seconds per wall second, and the CPU seconds of both
+processes (gpsim's from ``/proc/PID/stat``) beside it: simulated s / (Python + gpsim CPU s)
+is its speed on one core.
 The load average is printed beside the figures; ``--json`` prints one JSON object last.
 """
 
@@ -24,6 +30,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
@@ -32,7 +39,7 @@ from fuzzytrack.robot.controllers import make_controller  # noqa: E402
 from fuzzytrack.sim import load_scenarios, simulate  # noqa: E402
 from fuzzytrack.sim.batch import frame_count, simulate_batch  # noqa: E402
 from fuzzytrack.sim.families import load_spec  # noqa: E402
-from fuzzytrack.sim.firmware_loop import simulate_firmware  # noqa: E402
+from fuzzytrack.sim.firmware_loop import open_firmware, simulate_firmware  # noqa: E402
 from fuzzytrack.sim.variants import sim_config  # noqa: E402
 
 
@@ -40,6 +47,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--controller", default="fuzzy-fixed", help="controller (default: %(default)s)")
     ap.add_argument("--repeat", type=int, default=1, help="passes over the named scenarios")
+    ap.add_argument("--gpsim", action="store_true", help="also time the gpsim loop (16F877A hex)")
     ap.add_argument("--json", action="store_true", help="print one JSON object last")
     args = ap.parse_args()
     spec = load_spec()
@@ -79,9 +87,45 @@ def main() -> None:
         f"  host firmware loop    : {out['firmware_host_x_realtime']:7.1f}x real time per core "
         f"({out['firmware_vs_reference']:.2f}x the reference, {out['firmware_vs_batched']:.3f}x the batched)"
     )
+    if args.gpsim:
+        out.update(_gpsim_loop(named, ctl, config, args.repeat, sim_s))
+        print(
+            f"  gpsim firmware loop   : {out['firmware_gpsim_x_realtime_wall']:7.2f}x real time (wall), "
+            f"{out['firmware_gpsim_x_realtime_one_core']:.2f}x on one core "
+            f"(Python {out['gpsim_loop_python_cpu_s']:.1f} + gpsim {out['gpsim_loop_gpsim_cpu_s']:.1f} CPU s)"
+        )
     print(f"  load average before {load0[0]:.1f}, after {os.getloadavg()[0]:.1f} (2 cores)")
     if args.json:
         print(json.dumps(out))
+
+
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of process ``pid`` (Linux ``/proc/PID/stat``, fields 14-15)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _gpsim_loop(named: list[Any], ctl: Any, config: Any, repeat: int, sim_s: float) -> dict[str, float]:
+    from fuzzytrack.robot.backends.gpsim import GpsimFirmware
+
+    fw = open_firmware("gpsim", target="16f877a")
+    assert isinstance(fw, GpsimFirmware)
+    pid = fw.gpsim_pid
+    try:
+        g0, c0, w0 = _cpu_s(pid), time.process_time(), time.perf_counter()
+        for _ in range(repeat):
+            for s in named:
+                simulate_firmware(s, ctl, fw, config=config)
+        wall, py, gp = time.perf_counter() - w0, time.process_time() - c0, _cpu_s(pid) - g0
+    finally:
+        fw.close()
+    return {
+        "firmware_gpsim_x_realtime_wall": sim_s / wall,
+        "firmware_gpsim_x_realtime_one_core": sim_s / (py + gp),
+        "gpsim_loop_python_cpu_s": py,
+        "gpsim_loop_gpsim_cpu_s": gp,
+        "gpsim_loop_wall_s": wall,
+    }
 
 
 if __name__ == "__main__":

@@ -117,3 +117,12 @@ REAL_LOG_METRIC_TOL = 1e-9
 # noise of 2 px around the stop zone makes the chip nudge a few 0.5 mm steps either way.
 FIRMWARE_LOOP_HOLD_M = 0.01
 FIRMWARE_LOOP_HOLD_RAD = 0.02
+
+# The gpsim loop against the host-firmware loop (tests/fuzzytrack/sim/test_gpsim_loop.py),
+# same scenario and seed: steps made within one camera frame differ by at most this per
+# wheel (an edge landing either side of a frame boundary: the two builds' tick phases)...
+GPSIM_LOOP_FRAME_STEPS = 1
+# ... and the running counts by at most this (measured: 4 on this test's 3 s scenario, 6 on
+# static_off_centre cut to 3 s; they wander, not drift: the hex starts each ramp one 2 ms
+# ramp tick later, see README "Firmware in the loop").
+GPSIM_LOOP_TOTAL_STEPS = 8

@@ -146,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
         from fuzzytrack.sim.firmware_loop import check_firmware_choice, open_firmware
 
         check_firmware_choice(args.firmware, [c.name for c in controllers])
-        open_firmware(args.firmware, needs_tables=any(c.name == "fuzzy-fixed" for c in controllers))
+        open_firmware(args.firmware, needs_tables=any(c.name == "fuzzy-fixed" for c in controllers)).close()
     # After the cheap checks of the arguments, before any simulation.
     out = prepare_run_dir(args.out, clean=args.clean, command="demo")
     config = SimConfig()

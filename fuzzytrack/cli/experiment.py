@@ -64,8 +64,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     r.add_argument(
         "--firmware",
         choices=("host", "gpsim"),
-        help="also run every controller with the firmware in the loop (rows NAME+host); "
-        "host: the portable firmware built for the host",
+        help="also run every controller with the firmware in the loop (rows NAME+host, NAME+gpsim); "
+        "host: the portable firmware built for the host; gpsim: the SDCC-built hex in gpsim",
     )
     r.add_argument("--target", metavar="CHIP", help="PIC target of the gpsim loop: 16f877a or 18f4550")
     r.add_argument(
@@ -132,10 +132,14 @@ def _run(args: argparse.Namespace) -> int:
         except (ImportError, OSError) as exc:
             raise ValueError(f"controller {label!r} is not available: {exc}") from None
     if args.firmware:
-        from fuzzytrack.sim.firmware_loop import check_firmware_choice, open_firmware
+        from fuzzytrack.sim.firmware_loop import check_firmware_choice, firmware_label, open_firmware
 
         check_firmware_choice(args.firmware, names, target=args.target)
-        open_firmware(args.firmware, needs_tables="fuzzy-fixed" in names)  # builds libfwhost once
+        if args.target and args.firmware != "gpsim":
+            raise ValueError("--target applies to --firmware gpsim only")
+        # Builds libfwhost (or the hex) once and checks it starts; gpsim's process is not kept.
+        open_firmware(args.firmware, needs_tables="fuzzy-fixed" in names, target=args.target).close()
+        args.firmware = firmware_label(args.firmware, args.target)
     elif args.target:
         raise ValueError("--target applies to --firmware gpsim only")
     faults = _wire_faults(args)

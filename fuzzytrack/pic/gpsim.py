@@ -295,6 +295,11 @@ class GpsimSession:
         #: gpsim's error lines seen so far (the last ones; for messages).
         self.transcript: list[str] = []
 
+    @property
+    def pid(self) -> int:
+        """gpsim's process id (for CPU accounting: benchmarks/firmware_loop.py)."""
+        return int(self._proc.pid)
+
     def _read_stdout(self) -> None:
         assert self._proc.stdout is not None
         for line in self._proc.stdout:

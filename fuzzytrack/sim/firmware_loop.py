@@ -56,6 +56,7 @@ __all__ = [
     "FirmwareLoopRun",
     "WireFaults",
     "check_firmware_choice",
+    "firmware_label",
     "message_mode",
     "open_firmware",
     "simulate_firmware",
@@ -182,21 +183,35 @@ def message_mode(controller: Controller, on_chip: bool | None) -> str:
     return "on-chip" if on_chip else "rates"
 
 
+def firmware_label(firmware: str, target: str | None = None) -> str:
+    """The loop's name in run labels: ``host``, ``gpsim`` (the 16F877A) or ``gpsim-18f4550``."""
+    if firmware == "gpsim" and target is not None and get_target(target).name != "16f877a":
+        return f"gpsim-{get_target(target).name}"
+    return firmware
+
+
+def _split(firmware: str) -> tuple[str, str | None]:
+    """``"gpsim-18f4550"`` -> ``("gpsim", "18f4550")``; other names unchanged, no target."""
+    head, sep, chip = firmware.partition("-")
+    return (head, chip) if sep and head == "gpsim" else (firmware, None)
+
+
 def check_firmware_choice(firmware: str, controllers: list[str], *, target: str | None = None) -> None:
     """Refuse, in one line naming what to install or choose, a firmware loop that cannot run.
 
     Raises
     ------
     ValueError
-        Unknown back end or target; the gpsim loop (not available yet: the gpsim back end
-        reads no step pins), gpsim missing, or a controller the chip does not run.
+        Unknown back end or target, or a controller the chip does not run.
     OSError
         gpsim missing (:class:`fuzzytrack.pic.toolchain.ToolchainError`, naming the installer).
     """
+    firmware, chip = _split(firmware)
     if firmware not in FIRMWARE_BACKENDS:
         raise ValueError(f"--firmware must be one of {', '.join(FIRMWARE_BACKENDS)}, got {firmware!r}")
-    if target is not None:
-        get_target(target)
+    for t in (target, chip):
+        if t is not None:
+            get_target(t)
     if firmware == "gpsim":
         bad = [c for c in controllers if c not in CHIP_CONTROLLERS]
         if bad:
@@ -205,19 +220,22 @@ def check_firmware_choice(firmware: str, controllers: list[str], *, target: str 
                 f"the chip does not run {', '.join(bad)}"
             )
         find_gpsim()
-        raise ValueError(
-            "--firmware gpsim: the processor-in-the-loop back end is not available yet "
-            "(GpsimFirmware reads no STEP/DIR pins); use --firmware host"
-        )
 
 
-def open_firmware(firmware: str, *, needs_tables: bool = False) -> FirmwareBackend:
-    """The back end named ``firmware`` (``"host"``), checked; ValueError/OSError in one line otherwise.
+def open_firmware(firmware: str, *, needs_tables: bool = False, target: str | None = None) -> FirmwareBackend:
+    """The back end named ``firmware``, checked; ValueError/OSError in one line otherwise.
 
     ``needs_tables``: the run asks the chip's fuzzy controller, so the library must link
-    the generated tables (``firmware/generated``), not the test double.
+    the generated tables (``firmware/generated``), not the test double.  ``target``: the
+    PIC of the gpsim loop (default 16f877a, or the one ``gpsim-CHIP`` names); its hex is
+    built with SDCC when missing.
     """
-    check_firmware_choice(firmware, [])
+    check_firmware_choice(firmware, [], target=target)
+    firmware, chip = _split(firmware)
+    if firmware == "gpsim":
+        from fuzzytrack.robot.backends.gpsim import GpsimFirmware
+
+        return GpsimFirmware(chip="pic" + get_target(target or chip or "16f877a").name)
     from fuzzytrack.robot.backends.host import HostFirmware
 
     fw = HostFirmware()
@@ -286,6 +304,11 @@ def simulate_firmware(
     light = scenario.lighting_level(t)
     hz = int(firmware.tick_hz)
     byte_ticks = 10.0 * hz / lc.baud
+    # A back end whose UART model shifts the bits itself (gpsim's usart module) is handed
+    # each byte when its start bit goes out, and returns chip bytes once they have arrived.
+    serialises = bool(getattr(firmware, "uart_serialises", False))
+    rx_lead = byte_ticks if serialises else 0.0
+    tx_line = 0.0 if serialises else byte_ticks
     chunk = max(1, round(lc.pose_step_s * hz))
     drive = cfg.drive
     mps = drive.metres_per_step
@@ -337,7 +360,7 @@ def simulate_firmware(
                 firmware.rx(bytes([pending.pop(0)[1]]))
             tx = firmware.tx_read()
             for b in tx:
-                back_free = max(back_free, float(now)) + byte_ticks
+                back_free = max(back_free, float(now)) + tx_line
                 if faults.cut(back_free / hz):
                     counters["cut"] += 1
                     continue
@@ -408,7 +431,7 @@ def simulate_firmware(
             if faults.corrupt_rate and rng.random() < faults.corrupt_rate:
                 b ^= 1 << int(rng.integers(0, 8))
                 counters["corrupted"] += 1
-            pending.append((math.ceil(arrive), b))
+            pending.append((math.ceil(arrive - rx_lead), b))
         line_free = start + len(message) * byte_ticks
         out["lr"][k] = dequantise_rate(last_target[0])
         out["rr"][k] = dequantise_rate(last_target[1])

@@ -2,10 +2,18 @@
 
 The image is the SDCC build of ``firmware/`` (:func:`fuzzytrack.pic.build.build`);
 gpsim runs as one :class:`fuzzytrack.pic.gpsim.GpsimSession`.
+
+The wheels are observed on the pins: gpsim logs every write to the STEP/DIR port
+(``log w portb`` / ``latb``) with its cycle stamp, and each STEP rising edge counts one
+step in the direction the DIR bit of the same write gives (firmware/hal/pic/pic_board.h:
+STEP bits 0 and 2, DIR bits 1 and 3, DIR high = forward).  The firmware keeps no step
+counter of its own, so the pins are the only record of how far the motors went.
 """
 
 from __future__ import annotations
 
+import re
+import tempfile
 from pathlib import Path
 
 from fuzzytrack.pic.build import build
@@ -21,7 +29,21 @@ from fuzzytrack.pic.toolchain import (
 )
 from fuzzytrack.robot.backends import MotorState
 
-__all__ = ["GpsimFirmware"]
+__all__ = ["DIR_BITS", "STEP_BITS", "GpsimFirmware"]
+
+#: STEP and DIR bits (left, right) of the output port (firmware/hal/pic/pic_board.h).
+STEP_BITS: tuple[int, int] = (0, 2)
+DIR_BITS: tuple[int, int] = (1, 3)
+
+# gpsim's ``log on`` file: an instruction line led by the 64-bit cycle counter, then
+# ``Wrote: 0xVV to NAME(0xADDR) was 0xWW`` for each logged write it made.
+_LOG_INSN = re.compile(r"^0x[0-9A-Fa-f]{8,16}\s")
+_LOG_WRITE = re.compile(r"Wrote: 0x([0-9A-Fa-f]+) to \S+?\((0x[0-9A-Fa-f]+)\)")
+#: Data address of the STEP/DIR output register (datasheets: PORTB 0x06 on the 16F877A,
+#: LATB 0xF8A on the 18F4550); matched by address since gpsim prints the name the
+#: symbols give it (``_PORTBbits`` with the .cod loaded).
+_PORT_ADDRESS = {"16f877a": 0x006, "18f4550": 0xF8A}
+_SYMBOL_VALUE = re.compile(r"^(_\w+) = 0x([0-9A-Fa-f]+)\s*$")
 
 
 class GpsimFirmware:
@@ -54,6 +76,10 @@ class GpsimFirmware:
 
     name = "gpsim"
     tick_hz = FCY_HZ
+    #: gpsim's ``usart`` module shifts each queued byte out at the line rate itself, so a
+    #: byte handed to :meth:`rx` reaches the chip one byte time (10 bits) later, and a
+    #: byte :meth:`tx_read` returns has already crossed the line.
+    uart_serialises = True
 
     def __init__(
         self,
@@ -78,31 +104,92 @@ class GpsimFirmware:
         self.chip = chip
         self.hex_path = hex_file
         self.reply_timeout_s = reply_timeout_s
+        # The .cod file beside the hex is the same image with its symbols: with it the
+        # boot ends exactly where the firmware starts serving (_pic_ready) and the
+        # stepper state reads by name.
+        cod = hex_file.with_suffix(".cod")
+        self._symbols = cod.is_file()
+        program = cod if self._symbols else hex_file
+        self._tmp = tempfile.TemporaryDirectory(prefix="fuzzytrack_gpsim_pins_")
+        self._log = Path(self._tmp.name) / "port.log"
+        self._port_address = _PORT_ADDRESS[target.name]
         # The usart module drives RC7 (chip RX) and listens on RC6 (chip TX); the
         # processor clock is the board's 20 MHz crystal.
         script = GpsimScript(target.name).usart(baud=UART_BAUD, qualified=True).frequency(CRYSTAL_HZ)
-        self._session = GpsimSession(hex_file, script, reply_timeout_s=reply_timeout_s)
+        if self._symbols:
+            script.break_exec("_pic_ready")
+        script.log_writes(self._log, target.output_register)
+        self._session = GpsimSession(program, script, reply_timeout_s=reply_timeout_s)
         self._from_chip = bytearray()
         self._pending_cmds: list[str] = []
-        self._sync()  # gpsim has loaded the hex and the script
-        self.advance_ticks(int(boot_s * self.tick_hz))
+        self._log_offset = 0
+        self._log_tail = b""
+        self._log_in_insn = False
+        # stepper_init: STEP low, DIR forward.
+        self._port = (1 << DIR_BITS[0]) | (1 << DIR_BITS[1])
+        self._pos = [0, 0]
+        self._pulses = [0, 0]
+        self._sync()  # gpsim has loaded the image and the script
+        self._boot(boot_s)
         self.boot_output = self.tx_read()
+
+    def _boot(self, boot_s: float) -> None:
+        """Run the firmware's start-up (LED blink) and zero the step counts."""
+        if self._symbols:
+            self._pending_cmds.append("run")  # to the _pic_ready breakpoint
+            self._sync()
+        else:
+            self.advance_ticks(int(boot_s * self.tick_hz))
+        self._pos = [0, 0]
+        self._pulses = [0, 0]
+
+    @property
+    def gpsim_pid(self) -> int:
+        """The gpsim process's id."""
+        return self._session.pid
 
     @property
     def transcript(self) -> list[str]:
         """gpsim's last error lines."""
         return self._session.transcript
 
-    def _sync(self) -> None:
+    def _sync(self) -> list[str]:
         """Send the queued commands and collect the chip's bytes gpsim printed meanwhile."""
         lines = self._session.sync(self._pending_cmds)
         self._pending_cmds.clear()
         self._from_chip += parse_uart_bytes("\n".join(line for line in lines if "<" in line))
+        self._read_pins()
+        return lines
+
+    def _read_pins(self) -> None:
+        """Count the STEP edges gpsim logged since the last read (whole lines only)."""
+        with open(self._log, "rb") as f:
+            f.seek(self._log_offset)
+            data = f.read()
+        self._log_offset += len(data)
+        data = self._log_tail + data
+        cut = data.rfind(b"\n") + 1
+        self._log_tail = data[cut:]
+        for raw in data[:cut].splitlines():
+            line = raw.decode("ascii", errors="replace")
+            if _LOG_INSN.match(line):
+                self._log_in_insn = True
+                continue
+            w = _LOG_WRITE.search(line)
+            if w is None or not self._log_in_insn or int(w.group(2), 16) != self._port_address:
+                continue
+            new = int(w.group(1), 16)
+            for m in (0, 1):
+                if (new >> STEP_BITS[m]) & 1 and not (self._port >> STEP_BITS[m]) & 1:
+                    self._pulses[m] += 1
+                    self._pos[m] += 1 if (new >> DIR_BITS[m]) & 1 else -1
+            self._port = new
 
     def reset(self) -> None:
         """Processor reset (``reset`` command): the firmware restarts from its reset vector."""
         self._pending_cmds.append("reset")
         self._sync()
+        self._boot(0.0 if self._symbols else 3.0)
 
     def rx(self, data: bytes) -> None:
         """Queue bytes for the usart module to shift into the chip (sent with the next step)."""
@@ -124,13 +211,41 @@ class GpsimFirmware:
         return out
 
     def motors(self) -> MotorState:
-        """Not observable through the usart bridge."""
-        raise OSError("motor state is not available from the gpsim back end")
+        """Step counts and pulses from the pins; applied rates read from the stepper's RAM by symbol.
+
+        Raises
+        ------
+        OSError
+            The image was loaded without its ``.cod`` symbols (the rates are then unknown).
+        """
+        if not self._symbols:
+            raise OSError(f"applied rates need the symbols of {self.hex_path.with_suffix('.cod')}")
+        names = ("_step_mag_l", "_step_neg_l", "_step_mag_r", "_step_neg_r")
+        self._pending_cmds.extend(names)
+        values: dict[str, int] = {}
+        for line in self._sync():
+            m = _SYMBOL_VALUE.match(line.strip())
+            if m is not None:
+                values[m.group(1)] = int(m.group(2), 16)
+        missing = [n for n in names if n not in values]
+        if missing:
+            raise OSError(f"gpsim printed no value for {', '.join(missing)}")
+        rate = tuple(
+            -values[f"_step_mag_{s}"] if values[f"_step_neg_{s}"] else values[f"_step_mag_{s}"] for s in "lr"
+        )
+        return MotorState(
+            position_steps=(self._pos[0], self._pos[1]),
+            pulses=(self._pulses[0], self._pulses[1]),
+            rate_q=(int(rate[0]), int(rate[1])),
+        )
 
     def positions(self) -> tuple[int, int]:
-        """Not observable through the usart bridge."""
-        raise OSError("motor positions are not available from the gpsim back end")
+        """Signed step counts (left, right) since reset, counted from the STEP/DIR pin writes."""
+        if self._pending_cmds:
+            self._sync()
+        return (self._pos[0], self._pos[1])
 
     def close(self) -> None:
         """Quit gpsim and remove its temporary files (idempotent)."""
         self._session.close()
+        self._tmp.cleanup()
