@@ -296,6 +296,12 @@ class GpsimSession:
         self.transcript: list[str] = []
 
     @property
+    def workdir(self) -> Path:
+        """The session's temporary folder (removed on :meth:`close`, or by a later session
+        when this process died)."""
+        return Path(self._tmp.name)
+
+    @property
     def pid(self) -> int:
         """gpsim's process id (for CPU accounting: benchmarks/firmware_loop.py)."""
         return int(self._proc.pid)

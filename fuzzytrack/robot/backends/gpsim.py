@@ -13,7 +13,6 @@ counter of its own, so the pins are the only record of how far the motors went.
 from __future__ import annotations
 
 import re
-import tempfile
 from pathlib import Path
 
 from fuzzytrack.pic.build import build
@@ -110,18 +109,19 @@ class GpsimFirmware:
         cod = hex_file.with_suffix(".cod")
         self._symbols = cod.is_file()
         program = cod if self._symbols else hex_file
-        self._tmp = tempfile.TemporaryDirectory(prefix="fuzzytrack_gpsim_pins_")
-        self._log = Path(self._tmp.name) / "port.log"
         self._port_address = _PORT_ADDRESS[target.name]
         # The usart module drives RC7 (chip RX) and listens on RC6 (chip TX); the
         # processor clock is the board's 20 MHz crystal.
         script = GpsimScript(target.name).usart(baud=UART_BAUD, qualified=True).frequency(CRYSTAL_HZ)
         if self._symbols:
             script.break_exec("_pic_ready")
-        script.log_writes(self._log, target.output_register)
         self._session = GpsimSession(program, script, reply_timeout_s=reply_timeout_s)
+        # The port log lives in the session's folder, so it goes with the session, even
+        # after a kill -9 (clean_stale_sessions).
+        self._log = self._session.workdir / "port.log"
+        self._log.touch()
         self._from_chip = bytearray()
-        self._pending_cmds: list[str] = []
+        self._pending_cmds: list[str] = [f"log on {self._log}", f"log w {target.output_register}"]
         self._log_offset = 0
         self._log_tail = b""
         self._log_in_insn = False
@@ -248,4 +248,3 @@ class GpsimFirmware:
     def close(self) -> None:
         """Quit gpsim and remove its temporary files (idempotent)."""
         self._session.close()
-        self._tmp.cleanup()

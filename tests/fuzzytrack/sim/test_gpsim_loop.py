@@ -72,3 +72,23 @@ def test_gpsim_loop_turns_toward_the_ball_and_follows_the_host_loop(
     assert total.max() <= GPSIM_LOOP_TOTAL_STEPS, total.max(axis=0)
     # Without the chip (a hex that never ran) the counts would be zero: the pins moved it.
     assert pic.position_steps[-1].min() > 500
+
+
+def test_experiment_run_firmware_gpsim_adds_rows_for_the_chosen_target(
+    pic_toolchain: Path, tmp_path: Path
+) -> None:
+    import csv
+
+    from fuzzytrack.cli import main
+
+    out = tmp_path / "exp"
+    argv = ["experiment", "run", "default", "--out", str(out), "--seeds", "1", "--workers", "1", "--quiet"]
+    argv += ["--family", "named/static_off_centre", "--controller", "fuzzy-fixed"]
+    assert main([*argv, "--firmware", "gpsim", "--target", "18f4550"]) == 0
+    with (out / "runs.csv").open(newline="", encoding="utf-8") as f:
+        rows = {r["controller"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"fuzzy-fixed", "fuzzy-fixed+gpsim-18f4550"}
+    chip, python = rows["fuzzy-fixed+gpsim-18f4550"], rows["fuzzy-fixed"]
+    # The chip's wheels, not the Python drive model: close, not equal.
+    assert chip["rms_bearing_deg"] != python["rms_bearing_deg"]
+    assert abs(float(chip["fraction_in_zone"]) - float(python["fraction_in_zone"])) < 0.1
