@@ -92,3 +92,65 @@ def test_experiment_run_firmware_gpsim_adds_rows_for_the_chosen_target(
     # The chip's wheels, not the Python drive model: close, not equal.
     assert chip["rms_bearing_deg"] != python["rms_bearing_deg"]
     assert abs(float(chip["fraction_in_zone"]) - float(python["fraction_in_zone"])) < 0.1
+
+
+def test_gpsim_loop_holds_still_with_the_ball_dead_ahead_at_the_stop_distance(pic_toolchain: Path) -> None:
+    """The hex itself, given the stop-band box dead ahead (154 px at 0.31 m), keeps the robot still.
+
+    Its own gpsim session: a session reset after this run answered no frame of the next run
+    (reproducible, cause not yet found: see the README's gpsim-loop notes; the module's session serves the others).
+    """
+    from fuzzytrack.sim.camera import CameraParams
+    from fuzzytrack.sim.run import SimConfig
+    from tests.tolerances import FIRMWARE_LOOP_HOLD_M, FIRMWARE_LOOP_HOLD_RAD
+
+    ahead = Scenario(
+        name="static_ahead",
+        description="",
+        duration_s=2.0,
+        seed=3,
+        ball={"type": "static", "x_m": 0.31, "y_m": 0.0},
+    )
+    config = SimConfig(camera=CameraParams(dropout_prob=0.0))
+    fw = open_firmware("gpsim", target="16f877a")
+    try:
+        fl = simulate_firmware(ahead, make_controller("fuzzy-fixed"), fw, config=config)
+    finally:
+        fw.close()
+    run = fl.run
+    assert fl.firmware == "gpsim" and fl.replies >= len(run) - 2
+    after = run.t_s >= 0.5  # the first frame carries no measurement yet (camera latency)
+    k0 = int(np.argmax(after))
+    moved = np.hypot(run.x_m[after] - run.x_m[k0], run.y_m[after] - run.y_m[k0])
+    assert moved.max() < FIRMWARE_LOOP_HOLD_M
+    assert np.abs(run.theta_rad[after] - run.theta_rad[k0]).max() < FIRMWARE_LOOP_HOLD_RAD
+
+
+def test_gpsim_loop_link_cut_stops_the_wheels_within_watchdog_plus_ramp(
+    gpsim_firmware: GpsimFirmware,
+) -> None:
+    """A 1 s cut of the simulated wire: the hex's watchdog stops both wheels, which restart after."""
+    from fuzzytrack.sim.firmware_loop import FirmwareLoopConfig, WireFaults
+    from fuzzytrack.sim.stepgen import DEFAULT_CONFIG
+
+    cut_start, cut_s = 1.0, 1.0
+    ahead = Scenario(
+        name="static_far",
+        description="",
+        duration_s=3.0,
+        seed=3,
+        ball={"type": "static", "x_m": 2.0, "y_m": 0.0},
+    )
+    loop = FirmwareLoopConfig(faults=WireFaults(cut_start_s=cut_start, cut_s=cut_s))
+    fl = simulate_firmware(ahead, make_controller("fuzzy-fixed"), gpsim_firmware, loop=loop)
+    run = fl.run
+    assert fl.bytes_cut > 0
+    k_cut = int(np.searchsorted(run.t_s, cut_start))
+    peak_q = max(abs(run.left_sps[k_cut]), abs(run.right_sps[k_cut])) * 127 / DEFAULT_CONFIG.max_step_hz
+    ramp_s = math.ceil(peak_q) * DEFAULT_CONFIG.ramp_ticks / DEFAULT_CONFIG.tick_hz
+    stop_by = cut_start + DEFAULT_CONFIG.watchdog_s[1] + ramp_s + run.dt_s
+    still = (run.t_s >= stop_by) & (run.t_s < cut_start + cut_s)
+    assert still.any()
+    assert np.all(np.diff(fl.position_steps[still], axis=0) == 0)
+    k_still = int(np.argmax(still))
+    assert fl.position_steps[-1, 0] > fl.position_steps[k_still, 0]  # moving again after the cut
