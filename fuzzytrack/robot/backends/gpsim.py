@@ -45,6 +45,27 @@ _PORT_ADDRESS = {"16f877a": 0x006, "18f4550": 0xF8A}
 _SYMBOL_VALUE = re.compile(r"^(_\w+) = 0x([0-9A-Fa-f]+)\s*$")
 
 
+#: What the PIC image is built from, below the firmware folder.
+_IMAGE_SOURCES: tuple[str, ...] = ("src", "hal/pic", "include", "generated", "Makefile", "pic.mk")
+
+
+def _is_current(hex_file: Path, firmware_dir: Path = FIRMWARE_DIR) -> bool:
+    """Whether ``hex_file`` exists and is newer than every file it is built from.
+
+    A hex left over from older sources (a checkout moved on, a protocol change) would
+    otherwise be run as if it were the current firmware.
+    """
+    if not hex_file.is_file():
+        return False
+    built = hex_file.stat().st_mtime
+    for name in _IMAGE_SOURCES:
+        root = firmware_dir / name
+        files = [root] if root.is_file() else [f for f in root.rglob("*") if f.is_file()]
+        if any(f.stat().st_mtime > built for f in files):
+            return False
+    return True
+
+
 class GpsimFirmware:
     """The real PIC hex running in gpsim, driven through gpsim's interactive command line.
 
@@ -59,7 +80,8 @@ class GpsimFirmware:
     ----------
     chip : {'pic16f877a', 'pic18f4550'}
     hex_path : path, optional
-        The firmware hex; default ``firmware/build/<target>/fw.hex``, built when missing.
+        The firmware hex; default ``firmware/build/<target>/fw.hex``, built when missing or
+        older than any of its sources.
     reply_timeout_s : float
         Longest wait for gpsim to acknowledge one command batch.
     boot_s : float
@@ -95,7 +117,7 @@ class GpsimFirmware:
         find_gpsim()  # say what is missing before any build
         if hex_path is None:
             default = FIRMWARE_DIR / "build" / target.name / "fw.hex"
-            hex_file = default if default.is_file() else build(target.name).hex_path
+            hex_file = default if _is_current(default) else build(target.name).hex_path
         else:
             hex_file = Path(hex_path)
         if not hex_file.is_file():

@@ -98,7 +98,8 @@ def test_gpsim_loop_holds_still_with_the_ball_dead_ahead_at_the_stop_distance(pi
     """The hex itself, given the stop-band box dead ahead (154 px at 0.31 m), keeps the robot still.
 
     Its own gpsim session: a session reset after this run answered no frame of the next run
-    (reproducible, cause not yet found: see the README's gpsim-loop notes; the module's session serves the others).
+    (reproducible, cause not yet found: see the README's gpsim-loop notes); the module's
+    session serves the others.
     """
     from fuzzytrack.sim.camera import CameraParams
     from fuzzytrack.sim.run import SimConfig
