@@ -36,17 +36,12 @@ import numpy.typing as npt
 from fuzzy.controller import Controller
 from fuzzytrack.sim.camera import CameraParams, Sensor, draw_errors
 from fuzzytrack.sim.plant import DriveParams
-from fuzzytrack.sim.run import SimConfig, SimRun
+from fuzzytrack.sim.run import SimConfig, SimRun, frame_count
 from fuzzytrack.sim.scenarios import Scenario
 
 __all__ = ["BatchRun", "frame_count", "project_rows", "simulate_batch", "step_drive"]
 
 Array = npt.NDArray[np.float64]
-
-
-def frame_count(duration_s: float, dt_s: float) -> int:
-    """Frames in a run of ``duration_s``, both ends included, as :func:`fuzzytrack.sim.simulate` counts."""
-    return math.floor(duration_s / dt_s + 1e-9) + 1
 
 
 @dataclass(frozen=True)

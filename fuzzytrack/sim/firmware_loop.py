@@ -45,7 +45,7 @@ from fuzzytrack.robot.protocol import (
     encode_rates,
 )
 from fuzzytrack.sim.camera import GeometricSensor, Sensor, project_ball
-from fuzzytrack.sim.run import COMMAND_CODES, SimConfig, SimRun
+from fuzzytrack.sim.run import COMMAND_CODES, SimConfig, SimRun, scenario_signals
 from fuzzytrack.sim.scenarios import Scenario
 from fuzzytrack.sim.stepgen import DEFAULT_CONFIG, RATE_MAX_Q
 
@@ -295,13 +295,11 @@ def simulate_firmware(
     lc = loop if loop is not None else FirmwareLoopConfig()
     mode = message_mode(controller, lc.on_chip)
     fuzzy_on_chip = CHIP_CONTROLLERS.get(str(controller.name), False)
-    n = math.floor(scenario.duration_s / cfg.dt_s + 1e-9) + 1
-    t = np.arange(n, dtype=np.float64) * cfg.dt_s
+    sig = scenario_signals(scenario, cfg.dt_s)
+    t, bx, by, vis, light = sig.t_s, sig.ball_x_m, sig.ball_y_m, sig.visible, sig.lighting
+    n = t.size
     if sensor is None:
         sensor = GeometricSensor(cfg.camera, n_frames=n, seed=scenario.seed, dropout=cfg.dropout)
-    bx, by = scenario.ball_xy(t)
-    vis = scenario.ball_visible(t)
-    light = scenario.lighting_level(t)
     hz = int(firmware.tick_hz)
     byte_ticks = 10.0 * hz / lc.baud
     # A back end whose UART model shifts the bits itself (gpsim's usart module) is handed

@@ -36,11 +36,14 @@ from fuzzytrack.sim.scenarios import Scenario
 __all__ = [
     "COMMAND_CODES",
     "SCENARIO_INPUTS",
+    "ScenarioSignals",
     "SimConfig",
     "SimRun",
+    "frame_count",
     "make_closed_loop",
     "make_controller_block",
     "save_run",
+    "scenario_signals",
     "simulate",
 ]
 
@@ -174,6 +177,32 @@ def make_closed_loop(controller: Controller, sensor: Sensor, config: SimConfig) 
     )
 
 
+def frame_count(duration_s: float, dt_s: float) -> int:
+    """Frames in a run of ``duration_s``, both ends included (the first at ``t = 0``)."""
+    # The 1e-9 keeps a duration that is a whole number of frames from losing its last
+    # frame to rounding (e.g. 20 s / (1/30 s) = 599.9999999).
+    return math.floor(duration_s / dt_s + 1e-9) + 1
+
+
+@dataclass(frozen=True)
+class ScenarioSignals:
+    """A scenario sampled at each frame; every array has shape ``(n,)``."""
+
+    t_s: npt.NDArray[np.float64]
+    ball_x_m: npt.NDArray[np.float64]
+    ball_y_m: npt.NDArray[np.float64]
+    visible: npt.NDArray[np.bool_]
+    lighting: npt.NDArray[np.float64]
+
+
+def scenario_signals(scenario: Scenario, dt_s: float) -> ScenarioSignals:
+    """The scenario's inputs at each frame: the one place both the reference loop and the
+    firmware loop sample a scenario."""
+    t = np.arange(frame_count(scenario.duration_s, dt_s), dtype=np.float64) * dt_s
+    bx, by = scenario.ball_xy(t)
+    return ScenarioSignals(t, bx, by, scenario.ball_visible(t), scenario.lighting_level(t))
+
+
 def simulate(
     scenario: Scenario,
     controller: Controller,
@@ -201,13 +230,10 @@ def simulate(
         The per-frame trace.  The same scenario, seed and controller give the same run.
     """
     cfg = config if config is not None else SimConfig()
-    n = math.floor(scenario.duration_s / cfg.dt_s + 1e-9) + 1
-    t = np.arange(n, dtype=np.float64) * cfg.dt_s
+    sig = scenario_signals(scenario, cfg.dt_s)
+    t, bx, by, vis, light = sig.t_s, sig.ball_x_m, sig.ball_y_m, sig.visible, sig.lighting
     if sensor is None:
-        sensor = GeometricSensor(cfg.camera, n_frames=n, seed=scenario.seed, dropout=cfg.dropout)
-    bx, by = scenario.ball_xy(t)
-    vis = scenario.ball_visible(t)
-    light = scenario.lighting_level(t)
+        sensor = GeometricSensor(cfg.camera, n_frames=t.size, seed=scenario.seed, dropout=cfg.dropout)
     loop = make_closed_loop(controller, sensor, cfg)
     x0 = np.zeros(loop.nstates)
     x0[:3] = scenario.robot_pose
