@@ -21,9 +21,11 @@ HOST_INC := -Isrc -Iinclude -Ihal/host -I$(TABLES)
 SAN := -fsanitize=undefined,address -fno-sanitize-recover=all -fno-omit-frame-pointer
 
 PORTABLE_SRC := src/protocol.c src/control.c src/stepper.c src/watchdog.c src/app.c
-PORTABLE_HDR := $(wildcard src/*.h) include/hal.h
+# Every header the host builds can include: a change to any of them (or to the
+# generated tables' header, added below) rebuilds the library and the tests.
+PORTABLE_HDR := $(wildcard src/*.h include/*.h)
 HOST_HAL_SRC := hal/host/hal_host.c
-HOST_HAL_HDR := hal/host/fwhost.h
+HOST_HAL_HDR := $(wildcard hal/host/*.h)
 
 FIS_TABLES_SRC := $(wildcard $(TABLES)/fuzzy_tables.c)
 ifeq ($(FIS_TABLES_SRC),)
@@ -35,6 +37,8 @@ PORTABLE_HDR += tests/double/fuzzy_tables.h
 else
 FIS_SRC := $(FIS_TABLES_SRC)
 FIS_KIND := tables
+# control.c includes the generated header (sizes, FIS_OUT_* indices).
+PORTABLE_HDR += $(wildcard $(TABLES)/*.h)
 endif
 FIS_DEFS := -DFWHOST_FIS_$(FIS_KIND)=1
 # The identify reply names the tables: the first 4 bytes of sha256(fuzzy_tables.c
@@ -55,23 +59,28 @@ fis-kind:
 $(HOST_BUILD):
 	mkdir -p $@
 
-# Rebuild when the fis_eval source switches (double <-> tables) even if the new
-# file is older than the last build.
+# Rebuild when the configuration changes even if no file is newer than the last
+# build: the fis_eval source switches (double <-> tables, another TABLES folder
+# with older files), or the compiler, include path or defines (FRAMED_ONLY, the
+# tables' hash) differ. The stamp is rewritten only when its content differs,
+# so an unchanged configuration rebuilds nothing. The Makefile itself is a
+# prerequisite too (a changed rule or flag).
 FIS_STAMP := $(HOST_BUILD)/fis-src.stamp
+HOST_CONFIG := $(FIS_SRC) $(HOST_CC) $(HOST_WARN) $(HOST_INC) $(FIS_DEFS) $(FW_DEFS)
 $(FIS_STAMP): FORCE | $(HOST_BUILD)
-	@echo '$(FIS_SRC)' | cmp -s - $@ || echo '$(FIS_SRC)' > $@
+	@echo '$(HOST_CONFIG)' | cmp -s - $@ || echo '$(HOST_CONFIG)' > $@
 
 .PHONY: FORCE
 FORCE:
 
 # Unit tests: sanitizers on, every warning an error.
-$(HOST_BUILD)/test_fw: tests/test_fw.c $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) | $(HOST_BUILD)
+$(HOST_BUILD)/test_fw: tests/test_fw.c $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) Makefile | $(HOST_BUILD)
 	@if [ "$(FIS_KIND)" = double ]; then echo "note: no $(TABLES)/fuzzy_tables.c: host tests use the test double tests/fis_eval_double.c"; fi
 	$(HOST_CC) $(HOST_WARN) -O1 -g $(SAN) $(HOST_INC) $(FIS_DEFS) $(FW_DEFS) -o $@ tests/test_fw.c $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
 
 # The same tests against a framed-only build (FW_FRAMED_ONLY=1): the vectors with
 # legacy bytes do not apply; test_fw runs its framed-only checks instead.
-$(HOST_BUILD)/test_fw_framed: tests/test_fw.c $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) | $(HOST_BUILD)
+$(HOST_BUILD)/test_fw_framed: tests/test_fw.c $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) Makefile | $(HOST_BUILD)
 	$(HOST_CC) $(HOST_WARN) -O1 -g $(SAN) $(HOST_INC) $(FIS_DEFS) -DFW_TABLES_HASH=0x$(TABLES_HASH)UL -DFW_FRAMED_ONLY=1 -o $@ tests/test_fw.c $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
 
 host-test: $(HOST_BUILD)/test_fw $(HOST_BUILD)/test_fw_framed
@@ -79,7 +88,7 @@ host-test: $(HOST_BUILD)/test_fw $(HOST_BUILD)/test_fw_framed
 	$(HOST_BUILD)/test_fw_framed --framed-only
 
 # Shared library for ctypes (no sanitizers: they would need preloading into Python).
-$(HOST_BUILD)/libfwhost.so: $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) | $(HOST_BUILD)
+$(HOST_BUILD)/libfwhost.so: $(FIS_STAMP) $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC) $(PORTABLE_HDR) $(HOST_HAL_HDR) Makefile | $(HOST_BUILD)
 	@if [ "$(FIS_KIND)" = double ]; then echo "warning: no $(TABLES)/fuzzy_tables.c: libfwhost.so links the TEST DOUBLE of fis_eval (tests/fis_eval_double.c), not a fuzzy controller"; fi
 	$(HOST_CC) $(HOST_WARN) -O2 -fPIC -shared $(HOST_INC) $(FIS_DEFS) $(FW_DEFS) -o $@ $(PORTABLE_SRC) $(HOST_HAL_SRC) $(FIS_SRC)
 	echo $(FIS_KIND) > $(HOST_BUILD)/libfwhost.fis

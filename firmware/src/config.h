@@ -68,7 +68,7 @@
  * zero and both motors have stood still for OE_IDLE_RAMP_TICKS ramp ticks
  * (1..255; 250 -> 498..500 ms), so the coils do not stay energised at
  * standstill; released at once (at the first ramp tick at standstill) after a
- * watchdog stop; enabled again when a motor starts, >= 117 ticks (23 ms)
+ * watchdog stop; enabled again when a motor starts, >= 107 ticks (21.4 ms)
  * before its first step. Lower it for less heat, raise it where the robot
  * must hold its position against a slope between commands. */
 #ifndef OE_IDLE_RAMP_TICKS

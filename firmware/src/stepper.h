@@ -6,7 +6,7 @@
  *   2. On every STEP_RAMP_TICKS-th tick the applied rate moves one code toward
  *      the target (the acceleration limit), through 0 when the sign changes.
  *      Starting from standstill it first sets DIR (1 = forward) and clears the
- *      phase, so the first step comes >= 117 ticks (23 ms) later and DIR
+ *      phase, so the first step comes >= 107 ticks (21.4 ms) later and DIR
  *      never changes near a STEP edge (>= 10 ticks after the last one).
  *   3. phase += |rate|; when phase >= STEP_MODULUS: phase -= STEP_MODULUS and
  *      STEP high. Steps/s at rate code q: q * APP_TICK_HZ / STEP_MODULUS.
@@ -79,7 +79,7 @@ void stepper_set_targets(int8_t left_rate_q, int8_t right_rate_q);
                 (NEG) = step_tmp; \
                 (NEG) &= STEP_SIGN; \
                 if (step_tmp != 0u) { \
-                    /* Outputs on first: the first step is >= 117 ticks away. */ \
+                    /* Outputs on first: the first step is >= 107 ticks away. */ \
                     hal_enable(1u); \
                     (LO) = (uint8_t)STEP_PHASE_OFFSET; \
                     (HI) = 0u; \

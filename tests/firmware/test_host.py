@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import ctypes
+import os
 import random
 import re
 import shutil
@@ -376,3 +377,67 @@ def test_firmware_uses_the_generated_interface() -> None:
     double = _c_declarations(FIRMWARE / "tests" / "double" / "fuzzy_tables.h")
     generated = _c_declarations(FIRMWARE / "generated" / "fuzzy_tables.h")
     assert len(double) == 6 and double <= generated, double - generated
+
+
+# --- make host-lib rebuilds what changed (issue 16) -------------------------------------------
+
+
+def _firmware_copy(dst: Path) -> Path:
+    """The firmware sources (no build output) in ``dst``, so a test can touch and edit them."""
+    fw = dst / "firmware"
+    shutil.copytree(FIRMWARE, fw, ignore=shutil.ignore_patterns("build"))
+    return fw
+
+
+def _make_host_lib(fw: Path, *args: str) -> bool:
+    """``make host-lib`` in ``fw``; True when it rebuilt libfwhost.so (its mtime moved)."""
+    lib = fw / "build" / "host" / "libfwhost.so"
+    before = lib.stat().st_mtime_ns if lib.exists() else None
+    cmd = ["make", "-C", str(fw), "host-lib", *args]
+    r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return lib.stat().st_mtime_ns != before
+
+
+_HOST_LIB_INPUTS = (
+    "src/config.h",
+    "src/stepper.h",
+    "src/fw_ram.h",
+    "include/hal.h",
+    "hal/host/fwhost.h",
+    "generated/fuzzy_tables.h",
+    "generated/fuzzy_tables.c",
+    "src/app.c",
+    "Makefile",
+)
+
+
+def test_host_lib_is_rebuilt_when_a_source_or_header_changes(tmp_path: Path) -> None:
+    """A header (the portable ones, the host HAL's, the generated tables'), a source or the
+    Makefile newer than libfwhost.so rebuilds it; untouched, nothing is rebuilt."""
+    fw = _firmware_copy(tmp_path)
+    lib = fw / "build" / "host" / "libfwhost.so"
+    assert _make_host_lib(fw)
+    assert not _make_host_lib(fw)
+    for changed in _HOST_LIB_INPUTS:
+        # Later than the library, whatever the file system's time resolution.
+        stamp = lib.stat().st_mtime_ns / 1e9 + 1.0
+        os.utime(fw / changed, (stamp, stamp))
+        assert _make_host_lib(fw), f"make host-lib did not rebuild libfwhost.so after {changed} changed"
+        assert not _make_host_lib(fw), changed
+
+
+def test_host_lib_is_rebuilt_when_its_defines_change(tmp_path: Path) -> None:
+    """A different configuration (framed-only mode, another tables folder) rebuilds the library
+    even when no file is newer than it; going back rebuilds again."""
+    fw = _firmware_copy(tmp_path)
+    assert _make_host_lib(fw)
+    assert not _make_host_lib(fw)
+    assert _make_host_lib(fw, "FRAMED_ONLY=1")
+    assert not _make_host_lib(fw, "FRAMED_ONLY=1")
+    empty = tmp_path / "no_tables"  # no fuzzy_tables.c: the test double (an older file)
+    empty.mkdir()
+    assert _make_host_lib(fw, f"TABLES={empty}")
+    assert (fw / "build" / "host" / "libfwhost.fis").read_text().strip() == "double"
+    assert _make_host_lib(fw)
+    assert (fw / "build" / "host" / "libfwhost.fis").read_text().strip() == "tables"

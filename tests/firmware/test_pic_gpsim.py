@@ -59,6 +59,11 @@ PIR1_ADDRESS = {"16f877a": 0x00C, "18f4550": 0xF9E}
 #: Bits on that port (firmware/hal/pic/pic_board.h).
 STEP_BIT = (0, 2)
 DIR_BIT = (1, 3)
+#: The drivers' OUTPUT ENABLE (active low): RD2 (pic_board.h, PIC_OE_N_BIT), written through
+#: PORTD on the 16F877A and LATD on the 18F4550; TRISD makes it an output.
+OE_PORT = {"16f877a": ("portd", 0x008), "18f4550": ("latd", 0xF8C)}
+OE_TRIS = {"16f877a": ("trisd", 0x088), "18f4550": ("trisd", 0xF95)}
+OE_N_BIT = 2
 
 
 # ---------------------------------------------------------------------------
@@ -82,7 +87,7 @@ def _config() -> dict[str, int]:
     """The integer constants of firmware/src/config.h that the timing checks use."""
     text = CONFIG_H.read_text(encoding="utf-8")
     out: dict[str, int] = {}
-    for name in ("APP_TICK_HZ", "STEP_RAMP_TICKS"):
+    for name in ("APP_TICK_HZ", "STEP_RAMP_TICKS", "OE_IDLE_RAMP_TICKS"):
         m = re.search(rf"#define\s+{name}\s+(\d+)u?L?\b", text, flags=re.IGNORECASE)
         assert m is not None, f"{CONFIG_H}: #define {name} not found"
         out[name] = int(m.group(1))
@@ -147,6 +152,12 @@ class Session:
     target_l: list[RegisterWrite]
     target_r: list[RegisterWrite]
     events: list[tuple[float, bytes]]
+    #: Writes to the OE port and its TRIS register from reset on (the rest from ready on).
+    oe_port: list[RegisterWrite]
+    oe_tris: list[RegisterWrite]
+    #: Writes to the applied rate magnitudes (stepper.h step_mag_l/_r).
+    mag_l: list[RegisterWrite]
+    mag_r: list[RegisterWrite]
 
 
 def _events() -> list[tuple[float, bytes]]:
@@ -170,6 +181,13 @@ def _events() -> list[tuple[float, bytes]]:
         (1000.0, bytes([0x00, 0x13, 0x37])),
         (1300.0, bytes([0xFF, 0x00, 0x13])),
         (1600.0, b"S"),  # after > 500 ms without a valid input: reply flags the watchdog
+        # Output enable: a start after the outputs were released (the watchdog stop), a stop,
+        # then keep-alive stops (no watchdog) until the idle time releases the outputs.
+        (1650.0, b"F"),
+        (1750.0, b"S"),
+        (1950.0, b"S"),
+        (2150.0, b"S"),
+        (2300.0, b"S"),
     ]
 
 
@@ -178,7 +196,9 @@ def _bad_crc(frame: bytes) -> bytes:
     return frame[:-1] + bytes([frame[-1] ^ 0xFF])
 
 
-END_MS = 1700.0
+END_MS = 2450.0
+#: The 'S' that reports the watchdog stop (the last event before the output-enable part).
+WATCHDOG_S_MS = 1600.0
 
 
 def _run_session(target: str, res: BuildResult, tmp: Path) -> Session:
@@ -188,10 +208,12 @@ def _run_session(target: str, res: BuildResult, tmp: Path) -> Session:
     log = tmp / f"{target}.log"
     events = _events()
     s = GpsimScript(target).usart()
+    # The OE port and TRISD from reset on (pic_board_init runs before _pic_ready).
+    s.log_writes(log, OE_PORT[target][0]).add(f"log w {OE_TRIS[target][0]}")
     s.break_exec("_pic_ready").run()
-    s.log_writes(log, TARGETS[target].output_register)
     tgt_l, tgt_r = _target_symbols()
-    s.add("log w pir1", f"log w _{tgt_l}", f"log w _{tgt_r}")
+    s.add(f"log w {TARGETS[target].output_register}", "log w pir1", f"log w _{tgt_l}", f"log w _{tgt_r}")
+    s.add("log w _step_mag_l", "log w _step_mag_r")
     for t_ms, data in events:
         s.run_until(ready + int(t_ms * CYCLES_PER_MS)).send(data)
     s.run_until(ready + int(END_MS * CYCLES_PER_MS)).add("log off")
@@ -212,6 +234,10 @@ def _run_session(target: str, res: BuildResult, tmp: Path) -> Session:
         target_l=parse_register_log(log, f"_{tgt_l}"),
         target_r=parse_register_log(log, f"_{tgt_r}"),
         events=events,
+        oe_port=parse_register_log(log, OE_PORT[target][1]),
+        oe_tris=parse_register_log(log, OE_TRIS[target][1]),
+        mag_l=parse_register_log(log, "_step_mag_l"),
+        mag_r=parse_register_log(log, "_step_mag_r"),
     )
 
 
@@ -274,6 +300,8 @@ def test_status_replies(session: Session) -> None:
         StatusReply(0x14, None, 50, -30, 15, 2, 0),
         # + 6 junk bytes after it.
         StatusReply(ord("S"), "S", *legacy["S"], 21, 2, REPLY_FLAG_LEGACY | REPLY_FLAG_WATCHDOG),
+        StatusReply(ord("F"), "F", *legacy["F"], 21, 2, REPLY_FLAG_LEGACY),
+        *[StatusReply(ord("S"), "S", *legacy["S"], 21, 2, REPLY_FLAG_LEGACY)] * 4,
     ]
     assert replies == expected
 
@@ -451,9 +479,10 @@ def test_step_pulses_last_one_tick(session: Session) -> None:
 def test_watchdog_stops_both_motors_after_500_ms(session: Session) -> None:
     """Targets go to 0 in the ISR 500 ms after the last valid frame, and the pulses stop."""
     cfg = _config()
-    last_input = max(w.cycle for w in session.target_l if w.value != 0)
-    zeroed = [w for w in session.target_l if w.cycle > last_input and w.value == 0]
-    zeroed_r = [w for w in session.target_r if w.cycle > last_input and w.value == 0]
+    s_time = session.ready_cycle + int(WATCHDOG_S_MS * CYCLES_PER_MS)
+    last_input = max(w.cycle for w in session.target_l if w.value != 0 and w.cycle < s_time)
+    zeroed = [w for w in session.target_l if last_input < w.cycle < s_time and w.value == 0]
+    zeroed_r = [w for w in session.target_r if last_input < w.cycle < s_time and w.value == 0]
     assert zeroed and zeroed_r, "the watchdog never zeroed the targets"
     tick_cycles = 5_000_000 // cfg["APP_TICK_HZ"]
     delay = zeroed[0].cycle - last_input
@@ -468,7 +497,6 @@ def test_watchdog_stops_both_motors_after_500_ms(session: Session) -> None:
         last_codes.append(abs(v - 256 if v > 127 else v))
     ramp_cycles = (max(last_codes) + 1) * cfg["STEP_RAMP_TICKS"] * tick_cycles
     quiet_from = zeroed[0].cycle + ramp_cycles
-    s_time = session.ready_cycle + int(1600.0 * CYCLES_PER_MS)
     assert quiet_from < s_time - 50 * CYCLES_PER_MS, "the quiet window would be empty"
     step_mask = (1 << STEP_BIT[0]) | (1 << STEP_BIT[1])
     rising = [
@@ -477,6 +505,157 @@ def test_watchdog_stops_both_motors_after_500_ms(session: Session) -> None:
         if (b.value & ~a.value & step_mask) and quiet_from < b.cycle < s_time
     ]
     assert rising == []
+
+
+# ---------------------------------------------------------------------------
+# Drivers' output enable (RD2, active low) on the pin, issue 16
+# ---------------------------------------------------------------------------
+
+
+def _oe_edges(session: Session) -> list[tuple[int, bool]]:
+    """(cycle, active) at every change of the OE pin's level, from reset on (active = low)."""
+    out: list[tuple[int, bool]] = []
+    for w in session.oe_port:
+        active = not (w.value >> OE_N_BIT) & 1
+        if not out or out[-1][1] != active:
+            out.append((w.cycle, active))
+    return out
+
+
+def _oe_active_at(edges: list[tuple[int, bool]], cycle: int) -> bool:
+    level = False  # the board's pull-up: released until the first write
+    for c, active in edges:
+        if c > cycle:
+            break
+        level = active
+    return level
+
+
+def _step_rises(session: Session) -> list[int]:
+    """Cycles of every STEP rising edge (either motor) from ready on."""
+    mask = (1 << STEP_BIT[0]) | (1 << STEP_BIT[1])
+    prev = 0
+    out = []
+    for w in session.port:
+        if w.value & ~prev & mask:
+            out.append(w.cycle)
+        prev = w.value
+    return out
+
+
+def _standstill_after(session: Session, cycle: int) -> int:
+    """The first cycle after ``cycle`` at which both applied rate magnitudes are 0."""
+    mags = [0, 0]
+    writes = sorted(
+        [(w.cycle, 0, w.value) for w in session.mag_l] + [(w.cycle, 1, w.value) for w in session.mag_r]
+    )
+    for c, m, v in writes:
+        mags[m] = v
+        if c > cycle and mags == [0, 0]:
+            return c
+    raise AssertionError(f"the motors never came to a standstill after cycle {cycle}")
+
+
+def _first_step_tick(cfg: dict[str, int]) -> int:
+    """Ticks from a full-rate start (rate 1 code, phase 0) to its first step (stepper.h)."""
+    text = CONFIG_H.read_text(encoding="utf-8")
+    m = re.search(r"#define\s+STEP_MAX_HZ\s+(\d+)", text)
+    assert m is not None
+    max_hz = int(m.group(1))
+    modulus = (127 * cfg["APP_TICK_HZ"] + max_hz // 2) // max_hz
+    phase, mag, t = 0, 1, 0
+    while True:
+        if t and t % cfg["STEP_RAMP_TICKS"] == 0:
+            mag += 1
+        phase += mag
+        if phase >= modulus:
+            return t
+        t += 1
+
+
+def _event_cycle(session: Session, t_ms: float) -> int:
+    return session.ready_cycle + int(t_ms * CYCLES_PER_MS)
+
+
+@pytest.mark.toolchain
+def test_output_enable_is_released_from_reset_and_enabled_before_each_start(session: Session) -> None:
+    """RD2 is an output driven high (released) from the board init until the first start; it goes
+    low (enabled) at the first ramp tick after a start command, 107 ticks (the ramp from 0) before
+    that motor's first STEP pulse, and no STEP pulse ever comes while the outputs are released."""
+    cfg = _config()
+    tick = 5_000_000 // cfg["APP_TICK_HZ"]
+    edges = _oe_edges(session)
+    assert edges and edges[0][1] is False, f"first OE write is not 'released': {edges[:3]}"
+    # TRISD bit 2 cleared (an output) from the board init on, before the first start.
+    assert session.oe_tris and not (session.oe_tris[-1].value >> OE_N_BIT) & 1
+    assert session.oe_tris[0].cycle < session.ready_cycle
+    rises = _step_rises(session)
+    assert rises
+    starts = [_event_cycle(session, t) for t, data in session.events if data == b"F"]
+    assert len(starts) == 2
+    byte_cycles = 10 * 5_000_000 // 9600
+    for k, start in enumerate(starts):
+        # The command's targets are written when its byte has arrived.
+        written = min(w.cycle for w in session.target_l if w.cycle > start and w.value != 0)
+        assert not _oe_active_at(edges, written), f"start {k}: outputs already enabled before the command"
+        on = min(c for c, active in edges if active and c > start)
+        # Enabled on the first ramp tick (every STEP_RAMP_TICKS ticks) after the command.
+        assert 0 < on - written <= cfg["STEP_RAMP_TICKS"] * tick + tick, (on - written) / tick
+        first_step = min(c for c in rises if c > start)
+        # The phase starts at 0 with the rate at 1 code and climbing one code per ramp tick,
+        # so the first step is as early as a start can make it: exactly that many ticks.
+        lead = (first_step - on) / tick
+        assert abs(lead - _first_step_tick(cfg)) < 0.2, f"start {k}: first step {lead:.2f} ticks after OE"
+        assert lead > 100
+        assert start <= written <= start + 2 * byte_cycles
+    # Never a step with the outputs released (a lost step on the real drivers).
+    released = [c for c in rises if not _oe_active_at(edges, c)]
+    assert released == [], f"{len(released)} STEP pulses while OE was released"
+
+
+@pytest.mark.toolchain
+def test_output_enable_is_released_at_standstill_after_a_watchdog_stop(session: Session) -> None:
+    """After the watchdog's stop the outputs stay enabled while the motors decelerate (released at
+    speed a stepper would coast) and are released in the very tick both stand still, not an idle
+    time (0.5 s) later: the watchdog's own release."""
+    tick = 5_000_000 // _config()["APP_TICK_HZ"]
+    s_time = _event_cycle(session, WATCHDOG_S_MS)
+    last_input = max(w.cycle for w in session.target_l if w.value != 0 and w.cycle < s_time)
+    stop = min(w.cycle for w in session.target_l if last_input < w.cycle < s_time and w.value == 0)
+    still = _standstill_after(session, stop)
+    assert still - stop > 20 * tick, "no deceleration to watch"
+    edges = _oe_edges(session)
+    assert all(_oe_active_at(edges, c) for c in range(stop, still, tick)), "released while decelerating"
+    off = [c for c, active in edges if not active and stop < c < s_time]
+    assert len(off) == 1, off
+    assert 0 <= off[0] - still < tick, f"released {(off[0] - still) / tick:.1f} ticks after the standstill"
+
+
+@pytest.mark.toolchain
+def test_output_enable_is_released_after_the_idle_time(session: Session) -> None:
+    """With both targets zero and the link alive (keep-alive 'S' every 150..200 ms, so no
+    watchdog stop), the outputs are released OE_IDLE_RAMP_TICKS ramp ticks after both motors
+    stood still (config.h: 250 -> 498..500 ms), and not before."""
+    cfg = _config()
+    tick = 5_000_000 // cfg["APP_TICK_HZ"]
+    ramp = cfg["STEP_RAMP_TICKS"] * tick
+    stop_cmd = _event_cycle(session, 1750.0)
+    stop = min(w.cycle for w in session.target_l if w.cycle > stop_cmd)
+    still = _standstill_after(session, stop)
+    edges = _oe_edges(session)
+    assert _oe_active_at(edges, still), "outputs not enabled when the motors stopped"
+    off = [c for c, active in edges if not active and c > stop]
+    assert len(off) == 1, f"OE releases after the stop: {off}"
+    # The ramp tick at the standstill counts the first of the OE_IDLE_RAMP_TICKS.
+    expected = still + (cfg["OE_IDLE_RAMP_TICKS"] - 1) * ramp
+    assert abs(off[0] - expected) < tick, (
+        f"released {(off[0] - still) / CYCLES_PER_MS:.2f} ms after the standstill, expected "
+        f"{(expected - still) / CYCLES_PER_MS:.2f} ms"
+    )
+    # The keep-alive stops kept the watchdog from tripping (it would release the outputs at
+    # once): no reply after the one reporting the first stop flags it.
+    assert not any(r.flags & REPLY_FLAG_WATCHDOG for r in _replies(session.uart)[-5:])
+    assert off[0] < _event_cycle(session, END_MS)
 
 
 @pytest.mark.toolchain
