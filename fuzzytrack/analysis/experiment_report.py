@@ -19,7 +19,10 @@ From ``runs.csv`` (:mod:`fuzzytrack.analysis.experiments`) this module makes
     those tables with plots: ``success.png`` (rates with Wilson intervals),
     ``distributions.png`` (per-run values per controller), ``paired.png`` (paired
     differences with their CIs).  The HTML is self-contained
-    (:mod:`fuzzytrack.analysis.html`).
+    (:mod:`fuzzytrack.analysis.html`).  When firmware-loop rows are present, a section
+    "Link and watchdog" tabulates their link metrics
+    (:data:`fuzzytrack.analysis.metrics.LINK_METRICS`) per family and loop; the Python
+    loop's are empty there (no wire, no watchdog), said so in the section.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import numpy as np
 from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.experiments import read_rows, write_csv_atomic
 from fuzzytrack.analysis.html import markdown_table
-from fuzzytrack.analysis.metrics import LOWER_IS_BETTER, TASK_METRICS
+from fuzzytrack.analysis.metrics import LINK_METRICS, LOWER_IS_BETTER, TASK_METRICS
 from fuzzytrack.analysis.statistics import estimate, holm, km_median, paired, success_rate
 
 __all__ = [
@@ -46,6 +49,7 @@ __all__ = [
     "PairedRow",
     "SummaryRow",
     "build_report",
+    "link_section",
     "paired_table",
     "summary_table",
     "write_experiment_report",
@@ -440,6 +444,55 @@ def _claims(pairs: Sequence[PairedRow], families: Sequence[str]) -> list[str]:
     return lines
 
 
+def _has_link(row: Mapping[str, Any]) -> bool:
+    v = row.get("watchdog_stops", math.nan)
+    return isinstance(v, int | float) and math.isfinite(v)
+
+
+def link_section(
+    rows: Sequence[Mapping[str, Any]], families: Sequence[str], controllers: Sequence[str]
+) -> list[str]:
+    """Markdown lines of the "Link and watchdog" section; none without firmware-loop rows."""
+    if not any(_has_link(r) for r in rows):
+        return []
+    md = [
+        "## Link and watchdog (firmware loops)",
+        "",
+        "Per family and loop over its runs: runs with a watchdog stop / runs, the stops counted "
+        "(the chip's link watchdog stops both motors when no valid frame has come for 500 ms), the "
+        "mean time stopped per run, and per run the mean host bytes the wire dropped, corrupted "
+        "and lost to a link cut, and the chip's own counters of discarded bytes and abandoned "
+        "frames. The wire faults come from the family's or scenario's `faults` and the command "
+        "line's `--wire-drop`/`--wire-corrupt`/`--link-cut` (see the set-up). A loop without "
+        "firmware (the Python loop) has no wire and no watchdog: its cells say so and its "
+        "`runs.csv` columns are empty.",
+        "",
+    ]
+    head = ["family", "loop", "runs stopped", "stops", "stopped s/run", *LINK_METRICS[2:]]
+    out = []
+    for fam in families:
+        for c in controllers:
+            runs = [r for r in rows if r["family"] == fam and r["controller"] == c]
+            if not runs:
+                continue
+            link = [r for r in runs if _has_link(r)]
+            if not link:
+                out.append([fam, c, "no wire (no firmware)", "-", "-", *("-" for _ in LINK_METRICS[2:])])
+                continue
+            stops = [float(r["watchdog_stops"]) for r in link]
+            out.append(
+                [
+                    fam,
+                    c,
+                    f"{sum(x > 0 for x in stops)} / {len(link)}",
+                    f"{sum(stops):.0f}",
+                    _f(float(np.mean([float(r["watchdog_stopped_s"]) for r in link]))),
+                    *(_f(float(np.mean([float(r[m]) for r in link])), 1) for m in LINK_METRICS[2:]),
+                ]
+            )
+    return [*md, markdown_table(head, out), ""]
+
+
 def build_report(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
@@ -520,6 +573,7 @@ def build_report(
                 )
             trows.append(cells)
         md += [markdown_table(["controller", *metric_cols], trows), ""]
+    md += link_section(rows, families, ctl_names)
     md += [
         "## Distributions",
         "",

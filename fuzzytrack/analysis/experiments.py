@@ -26,7 +26,13 @@ atomically (temporary file, then :func:`os.replace`), and a later call with the 
 folder reads the finished chunks instead of running them again: an interrupted
 experiment resumes where it stopped, losing at most the chunks in flight.  The chunk id
 is a hash of everything that determines its rows (family definition, split, seeds,
-controller, rule file contents, plant, dropout model, vision).
+controller, rule file contents, plant, dropout model, vision, and for firmware
+rows the wire faults and the command line's fault overrides).
+
+Rows of a firmware loop also carry the link metrics
+(:data:`fuzzytrack.analysis.metrics.LINK_METRICS`: watchdog stops, time stopped, the
+wire's and the chip's error counters); rows of the Python loop leave them empty (NaN):
+it has no wire and no watchdog.
 """
 
 from __future__ import annotations
@@ -44,11 +50,11 @@ from pathlib import Path
 from typing import Any
 
 from fuzzy.controller import Controller
-from fuzzytrack.analysis.metrics import TASK_METRICS, TaskSettings, task_metrics_of_batch
+from fuzzytrack.analysis.metrics import LINK_METRICS, TASK_METRICS, TaskSettings, task_metrics_of_batch
 from fuzzytrack.sim.batch import frame_count, simulate_batch
 from fuzzytrack.sim.dropout import DropoutModel
 from fuzzytrack.sim.families import ExperimentSpec, Family
-from fuzzytrack.sim.firmware_loop import WireFaults
+from fuzzytrack.sim.faults import FaultOverrides
 from fuzzytrack.sim.variants import sim_config
 
 __all__ = [
@@ -68,8 +74,8 @@ __all__ = [
 
 #: Columns that identify a run.
 KEY_COLUMNS: tuple[str, ...] = ("family", "split", "seed", "controller", "plant", "dropout", "vision")
-#: Every column of ``runs.csv``.
-RUN_COLUMNS: tuple[str, ...] = (*KEY_COLUMNS, *TASK_METRICS)
+#: Every column of ``runs.csv`` (the link metrics last: empty for the Python loop).
+RUN_COLUMNS: tuple[str, ...] = (*KEY_COLUMNS, *TASK_METRICS, *LINK_METRICS)
 #: Seeds per chunk by default: large enough for numpy to pay off, small enough to resume.
 DEFAULT_BATCH = 500
 
@@ -119,7 +125,9 @@ def _chosen(spec: ExperimentSpec, families: Sequence[str] | None) -> list[Family
 
 
 def _family_fingerprint(family: Family) -> str:
-    return hashlib.sha256(repr(family).encode("utf-8")).hexdigest()
+    # Faults are out of Family's repr, so that fault-free families keep their ids.
+    text = repr(family) + (f" faults={family.faults!r}" if family.faults is not None else "")
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -136,7 +144,7 @@ class Chunk:
     dropout: DropoutModel
     vision: bool
     firmware: str = ""  # "host": through the firmware in the loop (fuzzytrack.sim.firmware_loop)
-    wire_faults: WireFaults | None = None  # faults on the firmware loop's wire
+    fault_overrides: FaultOverrides | None = None  # command-line fields replacing the runs' faults
 
     @property
     def chunk_id(self) -> str:
@@ -151,8 +159,9 @@ class Chunk:
                 self.plant,
                 self.dropout,
                 self.vision,
-                *((self.firmware,) if self.firmware else ()),
-                *((self.wire_faults,) if self.wire_faults is not None else ()),
+                # "link": firmware rows carry the link metrics (older chunks did not).
+                *((self.firmware, "link") if self.firmware else ()),
+                *((self.fault_overrides,) if self.fault_overrides is not None else ()),
             )
         )
         return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
@@ -170,7 +179,7 @@ def plan_chunks(
     families: Sequence[str] | None = None,
     batch: int = DEFAULT_BATCH,
     firmware: str | None = None,
-    wire_faults: WireFaults | None = None,
+    fault_overrides: FaultOverrides | None = None,
 ) -> list[Chunk]:
     """The chunks of an experiment.
 
@@ -203,6 +212,7 @@ def plan_chunks(
     parts_r = [[r] for r in rendered]
     fams = tuple(chosen)
     out: list[Chunk] = []
+    overrides = fault_overrides if fault_overrides is not None and not fault_overrides.empty else None
     # With a firmware, every controller also runs through it, labelled "NAME+FIRMWARE"
     # (not "@": that names a controller's own file).
     loops = [("", label, factory) for label, factory in controllers.items()]
@@ -227,7 +237,7 @@ def plan_chunks(
                     model,
                     is_rendered,
                     fw,
-                    wire_faults if fw else None,
+                    overrides if fw else None,
                 )
             )
     return out
@@ -290,13 +300,11 @@ def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[A
     The chip's own controllers (measurement frames) run its built-in tables, so a
     controller built from its own rule file sends its decisions as rate frames instead.
     """
-    from fuzzytrack.analysis.metrics import task_metrics_of_run
+    from fuzzytrack.analysis.metrics import link_metrics, task_metrics_of_run
     from fuzzytrack.sim.firmware_loop import FirmwareLoopConfig, open_firmware, simulate_firmware
 
     f = chunk.factory
     own_rules = isinstance(f, ControllerFactory) and f.rules is not None and f.name != "crisp"
-    faults = chunk.wire_faults if chunk.wire_faults is not None else WireFaults()
-    loop = FirmwareLoopConfig(on_chip=False if own_rules else None, faults=faults)
 
     fw = _FIRMWARE.get(chunk.firmware)
     if fw is None:
@@ -304,6 +312,10 @@ def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[A
     settings = TaskSettings.for_config(config)
     rows = []
     for (fi, seed), sc in zip(chunk.runs, scenarios, strict=True):
+        # The run's own faults (its family's or scenario's), with the command line's fields.
+        over = chunk.fault_overrides
+        faults = over.apply(sc.faults) if over is not None else sc.faults
+        loop = FirmwareLoopConfig(on_chip=False if own_rules else None, faults=faults)
         fl = simulate_firmware(sc, ctl, fw, config=config, loop=loop)
         row: dict[str, Any] = {
             "family": chunk.families[fi].name,
@@ -315,6 +327,7 @@ def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[A
             "vision": False,
         }
         row.update(task_metrics_of_run(fl.run, settings=settings).rows()[0])
+        row.update(link_metrics(fl).row())
         rows.append(row)
     return rows
 
@@ -362,14 +375,16 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
     except OSError as exc:
         raise ValueError(f"{p}: cannot read ({exc.strerror})") from None
     reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in RUN_COLUMNS if c not in (reader.fieldnames or [])]
+    # A table written before the link metrics existed has none: they read as empty.
+    optional = set(LINK_METRICS)
+    missing = [c for c in RUN_COLUMNS if c not in (reader.fieldnames or []) and c not in optional]
     if missing:
         raise ValueError(f"{p}: not a runs table (missing column {missing[0]!r})")
     rows = []
     for line, raw in enumerate(reader, start=2):
         row: dict[str, Any] = {}
         for c in RUN_COLUMNS:
-            v = raw[c]
+            v = raw.get(c, "")
             try:
                 if c in _TEXT_COLUMNS:
                     row[c] = v
@@ -476,7 +491,7 @@ def evaluate(
     out_dir: str | Path | None = None,
     progress: bool = True,
     firmware: str | None = None,
-    wire_faults: WireFaults | None = None,
+    fault_overrides: FaultOverrides | None = None,
 ) -> ExperimentResult:
     """Run an experiment and return its runs table (see the module notes).
 
@@ -511,8 +526,10 @@ def evaluate(
     firmware : str, optional
         ``"host"``: every controller also runs with the firmware in the loop
         (:mod:`fuzzytrack.sim.firmware_loop`), its rows labelled ``NAME+host``.
-    wire_faults : WireFaults, optional
-        Faults on the firmware loop's wire (dropped or corrupted bytes, a link cut).
+    fault_overrides : FaultOverrides, optional
+        Fields replacing every firmware run's own wire faults (its family's or named
+        scenario's ``faults``): the command line's ``--wire-drop``, ``--wire-corrupt``,
+        ``--link-cut``.
     """
     from tqdm import tqdm
 
@@ -527,7 +544,7 @@ def evaluate(
         families=families,
         batch=batch,
         firmware=firmware,
-        wire_faults=wire_faults,
+        fault_overrides=fault_overrides,
     )
     t0 = time.perf_counter()
     results: list[list[dict[str, Any]] | None] = [None] * len(chunks)
@@ -571,6 +588,9 @@ def evaluate(
         (r for res in results for r in (res or [])),
         key=lambda r: (fam_order[r["family"]], ctl_order[r["controller"]], r["seed"]),
     )
+    for r in rows_out:  # the Python loop has no wire: its link metrics are empty
+        for metric in LINK_METRICS:
+            r.setdefault(metric, math.nan)
     simulated = sum(c.families[fi].duration_s for c in chunks for fi, _ in c.runs)
     return ExperimentResult(rows_out, len(chunks), reused, time.perf_counter() - t0, simulated)
 

@@ -45,13 +45,28 @@ Target zone
     Kept apart from ``approach_contact``; it is the scenario's doing, not a crash.
 ``lost_fraction``
     Share of frames in which the controller had no detection.
+
+Link metrics (:class:`LinkMetrics`, firmware loops only: the wire and the chip's watchdog;
+a loop without firmware has neither, so its values are empty, never 0)
+
+``watchdog_stops``
+    Stops of the motors by the chip's link watchdog (no valid frame for 500 ms),
+    including one still open at the run's end.
+``watchdog_stopped_s``
+    Time the watchdog held the motors stopped (s), from each stop to the frame that
+    re-armed it (or the run's end).
+``bytes_dropped``, ``bytes_corrupted``, ``bytes_cut``
+    Host bytes the simulated wire dropped or corrupted, bytes lost to a link cut (both ways).
+``chip_rx_dropped``, ``chip_frame_errors``
+    The chip's own link error counters at the end of the run (bytes it discarded,
+    frames it abandoned unfinished), from its replies.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -60,12 +75,18 @@ from fuzzytrack.sim.batch import BatchRun, project_rows
 from fuzzytrack.sim.camera import CameraParams
 from fuzzytrack.sim.run import SimConfig, SimRun
 
+if TYPE_CHECKING:
+    from fuzzytrack.sim.firmware_loop import FirmwareLoopRun
+
 __all__ = [
     "CENSORED_METRICS",
+    "LINK_METRICS",
     "LOWER_IS_BETTER",
     "TASK_METRICS",
+    "LinkMetrics",
     "TaskMetrics",
     "TaskSettings",
+    "link_metrics",
     "stop_distance_m",
     "task_metrics",
     "task_metrics_of_batch",
@@ -173,6 +194,42 @@ class TaskMetrics:
 
 #: Metric names in table order.
 TASK_METRICS: tuple[str, ...] = tuple(f.name for f in fields(TaskMetrics))
+
+
+@dataclass(frozen=True, slots=True)
+class LinkMetrics:
+    """The link metrics of one firmware-loop run (see the module notes)."""
+
+    watchdog_stops: int
+    watchdog_stopped_s: float
+    bytes_dropped: int
+    bytes_corrupted: int
+    bytes_cut: int
+    chip_rx_dropped: int
+    chip_frame_errors: int
+
+    def row(self) -> dict[str, Any]:
+        """Metric name to value."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+#: Link metric names in table order (empty for a loop without firmware).
+LINK_METRICS: tuple[str, ...] = tuple(f.name for f in fields(LinkMetrics))
+
+
+def link_metrics(run: FirmwareLoopRun) -> LinkMetrics:
+    """Link metrics of a firmware-loop run (:func:`fuzzytrack.sim.firmware_loop.simulate_firmware`)."""
+    return LinkMetrics(
+        watchdog_stops=run.watchdog_stops,
+        watchdog_stopped_s=run.watchdog_stopped_s,
+        bytes_dropped=run.bytes_dropped,
+        bytes_corrupted=run.bytes_corrupted,
+        bytes_cut=run.bytes_cut,
+        chip_rx_dropped=run.chip_rx_dropped,
+        chip_frame_errors=run.chip_frame_errors,
+    )
+
+
 #: Metrics whose missing values are censored observations (see ``censored``).
 CENSORED_METRICS: tuple[str, ...] = ("time_to_success_s",)
 #: For each compared metric: True when lower is better (False: higher is better).

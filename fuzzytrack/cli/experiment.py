@@ -6,7 +6,8 @@ import argparse
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from fuzzytrack.sim.firmware_loop import WireFaults
+    from fuzzytrack.sim.families import ExperimentSpec
+    from fuzzytrack.sim.faults import FaultOverrides
 
 __all__ = ["register", "run"]
 
@@ -69,19 +70,22 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     )
     r.add_argument("--target", metavar="CHIP", help="PIC target of the gpsim loop: 16f877a or 18f4550")
     r.add_argument(
-        "--wire-drop", type=float, default=0.0, metavar="RATE", help="firmware loop: drop host bytes at RATE"
+        "--wire-drop",
+        type=float,
+        metavar="RATE",
+        help="firmware loop: drop host bytes at RATE (overrides the spec's / scenario's faults.drop_rate)",
     )
     r.add_argument(
         "--wire-corrupt",
         type=float,
-        default=0.0,
         metavar="RATE",
-        help="firmware loop: flip one bit of host bytes at RATE",
+        help="firmware loop: flip one bit of host bytes at RATE (overrides faults.corrupt_rate)",
     )
     r.add_argument(
         "--link-cut",
-        metavar="START_S:LEN_S",
-        help="firmware loop: cut the link both ways for LEN_S from START_S",
+        metavar="START_S:LEN_S|none",
+        help="firmware loop: cut the link both ways for LEN_S from START_S, or 'none' "
+        "(overrides faults.link_cut)",
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=run)
@@ -143,6 +147,10 @@ def _run(args: argparse.Namespace) -> int:
     elif args.target:
         raise ValueError("--target applies to --firmware gpsim only")
     faults = _wire_faults(args)
+    if faults is not None:
+        chosen = [spec.family(f) for f in args.family] if args.family else list(spec.families)
+        for fam in chosen:
+            faults.apply(fam.faults).check_duration(fam.duration_s, f"--link-cut (family {fam.name})")
     out = Path(args.out)
     t0 = time.perf_counter()
     res = evaluate(
@@ -160,7 +168,7 @@ def _run(args: argparse.Namespace) -> int:
         out_dir=out,
         progress=not args.quiet,
         firmware=args.firmware,
-        wire_faults=faults,
+        fault_overrides=faults,
     )
     write_csv_atomic(out / "runs.csv", RUN_COLUMNS, res.rows)
     meta = {
@@ -177,8 +185,13 @@ def _run(args: argparse.Namespace) -> int:
         "executor": args.executor,
         "runs": len(res.rows),
     }
+    spec_faults = _spec_faults(spec, args.family)
+    if spec_faults:
+        meta["wire faults of the spec"] = spec_faults + (
+            "" if args.firmware else " (firmware loops only: none ran, the Python loop has no wire)"
+        )
     if faults is not None:
-        meta["wire faults"] = str(faults)
+        meta["wire faults from the command line"] = faults.describe()
     if args.firmware:
         meta["firmware"] = (
             f"{args.firmware}: every controller also through the firmware (NAME+{args.firmware})"
@@ -199,24 +212,35 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _wire_faults(args: argparse.Namespace) -> WireFaults | None:
-    """The ``--wire-*`` / ``--link-cut`` options as a WireFaults, None when none is given."""
-    from fuzzytrack.sim.firmware_loop import WireFaults
+def _wire_faults(args: argparse.Namespace) -> FaultOverrides | None:
+    """The ``--wire-*`` / ``--link-cut`` options as FaultOverrides, None when none is given."""
+    from fuzzytrack.sim.faults import FaultOverrides
 
-    if not (args.wire_drop or args.wire_corrupt or args.link_cut):
+    if args.wire_drop is None and args.wire_corrupt is None and args.link_cut is None:
         return None
     if not args.firmware:
         raise ValueError("--wire-drop, --wire-corrupt and --link-cut apply to --firmware only")
-    start, length = None, 0.0
-    if args.link_cut:
+    cut: tuple[float, float] | None = None
+    if args.link_cut is not None and args.link_cut != "none":
         try:
             a, b = args.link_cut.split(":")
-            start, length = float(a), float(b)
+            cut = (float(a), float(b))
         except ValueError:
-            raise ValueError(f"--link-cut must be START_S:LEN_S (e.g. 5:1), got {args.link_cut!r}") from None
-    return WireFaults(
-        drop_rate=args.wire_drop, corrupt_rate=args.wire_corrupt, cut_start_s=start, cut_s=length
+            raise ValueError(
+                f"--link-cut must be START_S:LEN_S (e.g. 5:1) or none, got {args.link_cut!r}"
+            ) from None
+    return FaultOverrides(
+        drop_rate=args.wire_drop,
+        corrupt_rate=args.wire_corrupt,
+        link_cut=cut,
+        no_link_cut=args.link_cut == "none",
     )
+
+
+def _spec_faults(spec: ExperimentSpec, families: list[str]) -> str:
+    """The chosen families' own wire faults in one line ("" when none has any)."""
+    chosen = [spec.family(f) for f in families] if families else list(spec.families)
+    return "; ".join(f"{f.name}: {f.faults.describe()}" for f in chosen if f.faults is not None)
 
 
 def _fit(args: argparse.Namespace) -> int:

@@ -35,12 +35,23 @@ scenario's measurement-error seed is derived from it too.  Format::
                 start_s = 3, ramp_s = 1, hold_s = 3}
     vision = false             # true: render frames and run the real detector
     splits = {train = [0, 100], validation = [100, 150], test = [150, 200]}   # optional
+    faults = {drop_rate = 0.01, link_cut = {start_s = 5, duration_s = 1}}    # optional
 
     [[family]]
     name = "named"
     motion = "named"           # the seven named scenarios (fuzzytrack/sim/data/scenarios.json)
     scenarios = "builtin"      # or a list of names; one fixed-geometry family each,
                                # called "named/<scenario>"; the seed seeds only the errors
+
+    [faults]                   # optional: wire faults of every family without its own
+    drop_rate = 0.0            # (fuzzytrack.sim.faults; firmware loops only)
+    corrupt_rate = 0.0
+    link_cut = {start_s = 5, duration_s = 1}
+
+A family's ``faults`` wins over its named scenario's (scenarios.json), which wins over the
+spec's ``[faults]``; the command line's ``--wire-drop``, ``--wire-corrupt`` and
+``--link-cut`` replace fields of all of them.  Faults act on the firmware loop's wire
+only (``experiment run --firmware``); the Python loop has no wire.
 
 Distributions: ``constant`` (``value``), ``uniform`` (``low``, ``high``), ``normal``
 (``mean``, ``sd``, optional ``low``/``high`` clip), ``choice`` (``values``), ``loguniform``
@@ -63,6 +74,7 @@ from typing import Any
 import numpy as np
 
 from fuzzytrack.sim.dropout import DropoutModel, GilbertElliott, IidDropout
+from fuzzytrack.sim.faults import WireFaults, parse_faults
 from fuzzytrack.sim.scenarios import Scenario, load_scenarios
 from fuzzytrack.sim.variants import PLANT_VARIANTS
 
@@ -97,7 +109,17 @@ MOTIONS: dict[str, tuple[str, ...]] = {
     "named": (),
 }
 _COMMON = ("robot_theta_deg",)
-_FAMILY_KEYS = {"name", "description", "motion", "duration_s", "occlusion", "lighting", "vision", "splits"}
+_FAMILY_KEYS = {
+    "name",
+    "description",
+    "motion",
+    "duration_s",
+    "occlusion",
+    "lighting",
+    "vision",
+    "splits",
+    "faults",
+}
 
 
 class SpecError(ValueError):
@@ -227,6 +249,8 @@ class Family:
     lighting: Mapping[str, Any] | None = None
     vision: bool = False
     fixed: Scenario | None = field(default=None, compare=False)
+    # Out of repr (the experiments' chunk ids hash it): the fingerprint adds it when set.
+    faults: WireFaults | None = field(default=None, repr=False)
 
     def seeds(self, split: str, count: int | None = None) -> range:
         """The seeds of a split (the first ``count`` of them when given)."""
@@ -258,6 +282,7 @@ class Family:
                 lighting=self.fixed.lighting,
                 vision=self.vision,
                 source=f"family {self.name}",
+                faults=self.faults,
             )
         rng = np.random.default_rng(_derive(self.name, seed, 0))
         p = {k: d.draw(rng) for k, d in self.params.items()}
@@ -291,6 +316,7 @@ class Family:
             lighting=light,
             vision=self.vision,
             source=f"family {self.name} seed {seed}",
+            faults=self.faults,
         )
 
 
@@ -385,8 +411,22 @@ def _event(where: str, v: Any, keys: Sequence[str]) -> dict[str, Any] | None:
     return out
 
 
+def _faults(where: str, v: Any, duration_s: float) -> WireFaults | None:
+    if v is None:
+        return None
+    try:
+        return parse_faults(where, v, duration_s=duration_s)
+    except ValueError as exc:
+        raise SpecError(str(exc)) from None
+
+
 def _parse_family(
-    where: str, entry: Any, duration: float, splits: Mapping[str, tuple[int, int]] | None
+    where: str,
+    entry: Any,
+    duration: float,
+    splits: Mapping[str, tuple[int, int]] | None,
+    spec_faults: Mapping[str, Any] | None = None,
+    spec_where: str = "faults",
 ) -> list[Family]:
     if not isinstance(entry, Mapping):
         raise SpecError(f"{where}: each [[family]] must be a table")
@@ -406,7 +446,9 @@ def _parse_family(
     if not isinstance(vision, bool):
         raise SpecError(f"{where}.vision: must be true or false")
     if motion == "named":
-        extra = sorted(set(entry) - {"name", "description", "motion", "scenarios", "splits", "duration_s"})
+        extra = sorted(
+            set(entry) - {"name", "description", "motion", "scenarios", "splits", "duration_s", "faults"}
+        )
         if extra:
             raise SpecError(f"{where}.{extra[0]}: unknown field for motion 'named'")
         known = load_scenarios()
@@ -422,16 +464,28 @@ def _parse_family(
             if n not in known:
                 raise SpecError(f"{where}.scenarios: unknown scenario {n!r}; known: {', '.join(known)}")
             sc = known[n]
+            dur_n = float(entry["duration_s"]) if "duration_s" in entry else sc.duration_s
+            if "faults" in entry:
+                faults = _faults(f"{where}.faults", entry["faults"], dur_n)
+            elif sc.faults is not None:
+                faults = sc.faults
+                try:
+                    faults.check_duration(dur_n, f"{where}.duration_s (scenario {n!r} faults)")
+                except ValueError as exc:
+                    raise SpecError(str(exc)) from None
+            else:
+                faults = _faults(spec_where, spec_faults, dur_n)
             out.append(
                 Family(
                     name=f"{name}/{n}",
                     description=sc.description,
                     motion="named",
-                    duration_s=float(entry["duration_s"]) if "duration_s" in entry else sc.duration_s,
+                    duration_s=dur_n,
                     params={},
                     splits=fam_splits,
                     vision=sc.vision,
                     fixed=sc,
+                    faults=faults,
                 )
             )
         return out
@@ -463,6 +517,9 @@ def _parse_family(
                 f"{where}.lighting", entry.get("lighting"), ("level", "start_s", "ramp_s", "hold_s")
             ),
             vision=vision,
+            faults=_faults(f"{where}.faults", entry["faults"], dur)
+            if "faults" in entry
+            else _faults(spec_where, spec_faults, dur),
         )
     ]
 
@@ -528,11 +585,15 @@ def load_spec(path: str | Path | None = None) -> ExperimentSpec:
         raise SpecError(f"{p}: not valid TOML ({exc})") from None
     if not isinstance(data, dict):
         raise SpecError(f"{p}: the spec must be a table")
-    extra = sorted(set(data) - {"experiment", "dropout", "splits", "family"})
+    extra = sorted(set(data) - {"experiment", "dropout", "splits", "family", "faults"})
     if extra:
         raise SpecError(
-            f"{p}: unknown top-level field {extra[0]!r} (expected experiment, dropout, splits, family)"
+            f"{p}: unknown top-level field {extra[0]!r} "
+            "(expected experiment, dropout, splits, family, faults)"
         )
+    spec_faults = data.get("faults")
+    if spec_faults is not None:
+        _faults(f"{p}: faults", spec_faults, math.inf)  # the form; each family checks its duration
     exp = data.get("experiment", {})
     if not isinstance(exp, dict):
         raise SpecError(f"{p}: [experiment] must be a table")
@@ -565,7 +626,9 @@ def load_spec(path: str | Path | None = None) -> ExperimentSpec:
         raise SpecError(f"{p}: no [[family]] tables")
     families: list[Family] = []
     for i, entry in enumerate(entries):
-        families += _parse_family(f"{p}: family[{i}]", entry, duration, splits)
+        families += _parse_family(
+            f"{p}: family[{i}]", entry, duration, splits, spec_faults, f"{p}: faults (for family[{i}])"
+        )
     names = [f.name for f in families]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -18,16 +18,23 @@ step counters are read and the pose advances by the arc those step counts make
 ``(d_l + d_r) / 2 * sinc(dtheta / 2)``), so the wheels move by the firmware's STEP/DIR
 outputs, never by the Python drive model.
 
-Wire faults (:class:`WireFaults`): each host byte dropped or corrupted (one random bit
-flipped) at a rate, and the link cut (every byte lost, both ways) for an interval; the
-chip's watchdog stop then shows in the trajectory and is counted.
+Wire faults (:class:`~fuzzytrack.sim.faults.WireFaults`, the scenario's ``faults`` unless
+the loop configuration gives its own): each host byte dropped or corrupted (one random
+bit flipped) at a rate, and the link cut (every byte lost, both ways) for an interval.
+The chip's watchdog stops then show in the trajectory (:attr:`FirmwareLoopRun.watchdog_stopped`,
+:attr:`FirmwareLoopRun.watchdog_events`) and are counted.  They are read from the chip's
+own replies as it sends them, before the wire: each reply whose watchdog flag is set
+re-arms a stop that began the watchdog time (:data:`WATCHDOG_S`) after the chip's
+previous accepted frame; a silence longer than that at the end of the run is a stop not
+reported yet.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -45,20 +52,24 @@ from fuzzytrack.robot.protocol import (
     encode_rates,
 )
 from fuzzytrack.sim.camera import GeometricSensor, Sensor, project_ball
-from fuzzytrack.sim.run import COMMAND_CODES, SimConfig, SimRun, scenario_signals
+from fuzzytrack.sim.faults import WireFaults
+from fuzzytrack.sim.run import COMMAND_CODES, SimConfig, SimRun, save_run, scenario_signals
 from fuzzytrack.sim.scenarios import Scenario
 from fuzzytrack.sim.stepgen import DEFAULT_CONFIG, RATE_MAX_Q
 
 __all__ = [
     "CHIP_CONTROLLERS",
     "FIRMWARE_BACKENDS",
+    "WATCHDOG_S",
     "FirmwareLoopConfig",
     "FirmwareLoopRun",
+    "WatchdogStop",
     "WireFaults",
     "check_firmware_choice",
     "firmware_label",
     "message_mode",
     "open_firmware",
+    "save_firmware_run",
     "simulate_firmware",
 ]
 
@@ -68,42 +79,29 @@ FIRMWARE_BACKENDS: tuple[str, ...] = ("host", "gpsim")
 #: Controllers the chip runs itself from a measurement frame (flag ``fuzzy`` selects the tables).
 CHIP_CONTROLLERS: dict[str, bool] = {"crisp": False, "fuzzy-fixed": True}
 
+#: The link watchdog's time (s): the chip stops the motors 500..502 ms after its last valid
+#: frame (firmware/PROTOCOL.md, "Link watchdog"); a stop is dated from the earliest.
+WATCHDOG_S: float = DEFAULT_CONFIG.watchdog_s[0]
+
 
 @dataclass(frozen=True, slots=True)
-class WireFaults:
-    """Faults on the simulated host -> chip wire.
+class WatchdogStop:
+    """One stop of the motors by the chip's link watchdog.
 
-    Parameters
+    Attributes
     ----------
-    drop_rate : float
-        Probability that a host byte never reaches the chip.
-    corrupt_rate : float
-        Probability that a host byte arrives with one random bit flipped.
-    cut_start_s : float or None
-        Start of a link cut (s of scenario time); None for none.
-    cut_s : float
-        Length of the cut: every byte either way that would arrive within it is lost.
-    seed : int
-        Added to the scenario seed for the fault draws.
+    start_s : float
+        When the chip stopped the motors: its previous accepted frame plus :data:`WATCHDOG_S`.
+    end_s : float or None
+        When the frame that re-armed it reached the chip; None: still stopped at the run's end.
+    reported_s : float or None
+        When the reply with the watchdog flag reached the host; None: lost on the wire or
+        not sent yet.
     """
 
-    drop_rate: float = 0.0
-    corrupt_rate: float = 0.0
-    cut_start_s: float | None = None
-    cut_s: float = 0.0
-    seed: int = 7919
-
-    def __post_init__(self) -> None:
-        for name in ("drop_rate", "corrupt_rate"):
-            v = getattr(self, name)
-            if not 0.0 <= v <= 1.0:
-                raise ValueError(f"WireFaults.{name} must lie in 0..1, got {v!r}")
-        if self.cut_s < 0.0:
-            raise ValueError(f"WireFaults.cut_s must be >= 0, got {self.cut_s!r}")
-
-    def cut(self, t_s: float) -> bool:
-        """Whether the link is cut at ``t_s``."""
-        return self.cut_start_s is not None and self.cut_start_s <= t_s < self.cut_start_s + self.cut_s
+    start_s: float
+    end_s: float | None
+    reported_s: float | None
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,14 +117,14 @@ class FirmwareLoopConfig:
         controller decides).  None: on chip for :data:`CHIP_CONTROLLERS`, else rates.
     pose_step_s : float
         Longest chip run between two reads of its step counters (2 ms: one ramp tick).
-    faults : WireFaults
-        Faults on the wire.
+    faults : WireFaults, optional
+        Faults on the wire; None: the scenario's own (:attr:`Scenario.faults`), or none.
     """
 
     baud: int = UART_BAUD
     on_chip: bool | None = None
     pose_step_s: float = 0.002
-    faults: WireFaults = field(default_factory=WireFaults)
+    faults: WireFaults | None = None
 
     def __post_init__(self) -> None:
         if self.baud <= 0 or not self.pose_step_s > 0:
@@ -152,9 +150,19 @@ class FirmwareLoopRun:
     reply_latency_s : ndarray
         Per answered frame, time from the first byte sent to the reply's last byte received.
     watchdog_stops : int
-        Replies whose watchdog flag says the chip stopped the motors for lack of input.
+        Stops of the motors by the chip's link watchdog (``len(watchdog_events)``).
+    watchdog_events : tuple of WatchdogStop
+        Each stop: when it began, when the chip was re-armed, when the host heard of it.
+    watchdog_stopped : ndarray of bool, shape (n,)
+        Per frame: the watchdog holds the motors stopped (inside a stop's interval).
+    watchdog_reports : int
+        Replies the host received with the watchdog flag set.
     frames_sent, replies, bytes_dropped, bytes_corrupted, bytes_cut : int
         Wire counters.
+    chip_rx_dropped, chip_frame_errors : int
+        The chip's own link error counters at the end (its replies' uint8 counters, unwrapped).
+    faults : WireFaults
+        The faults the run had.
     """
 
     run: SimRun
@@ -168,6 +176,18 @@ class FirmwareLoopRun:
     bytes_dropped: int
     bytes_corrupted: int
     bytes_cut: int
+    watchdog_events: tuple[WatchdogStop, ...] = ()
+    watchdog_stopped: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    watchdog_reports: int = 0
+    chip_rx_dropped: int = 0
+    chip_frame_errors: int = 0
+    faults: WireFaults = field(default_factory=WireFaults)
+
+    @property
+    def watchdog_stopped_s(self) -> float:
+        """Total time the watchdog held the motors stopped (s; a stop open at the end counts to the end)."""
+        end = float(self.run.t_s[-1]) + self.run.dt_s if len(self.run) else 0.0
+        return float(sum((e.end_s if e.end_s is not None else end) - e.start_s for e in self.watchdog_events))
 
 
 def message_mode(controller: Controller, on_chip: bool | None) -> str:
@@ -281,7 +301,7 @@ def simulate_firmware(
     config : SimConfig, optional
         Frame rate, drive geometry and camera (the drive's rate and ramp are the chip's).
     loop : FirmwareLoopConfig, optional
-        Baud rate, message mode, wire faults.
+        Baud rate, message mode, wire faults (default: the scenario's ``faults``).
     sensor : Sensor, optional
         The camera's measurement model; the seeded geometric one by default.
     progress : callable, optional
@@ -310,13 +330,20 @@ def simulate_firmware(
     chunk = max(1, round(lc.pose_step_s * hz))
     drive = cfg.drive
     mps = drive.metres_per_step
-    rng = np.random.default_rng(scenario.seed + lc.faults.seed)
-    faults = lc.faults
+    faults = lc.faults if lc.faults is not None else (scenario.faults or WireFaults())
+    # Seeded by the run (a family's scenario seed comes from (family, seed)) and the
+    # faults' own stream tag, apart from the camera's draws; a zero rate draws nothing.
+    rng = np.random.default_rng([scenario.seed, faults.seed])
     half = cfg.camera.width_px / 2.0
 
     firmware.reset()
     firmware.tx_read()
     parser = ReplyParser()
+    chip_parser = ReplyParser()  # the chip's replies as sent, before the wire
+    arrived_at: dict[int, float] = {}  # seq -> tick its message's last byte reaches the chip
+    accepted: list[tuple[float, int, int]] = []  # (tick, seq, flags) of each frame the chip answered
+    chip_counts = [0, 0, 0, 0]  # rx_dropped, frame_errors unwrapped; their last raw values
+    reported: list[tuple[float, int]] = []  # (tick, seq) of each flagged reply the host received
     pose = [float(v) for v in scenario.robot_pose]
     last_pos = firmware.positions()
     now = 0  # chip ticks
@@ -327,7 +354,7 @@ def simulate_firmware(
     sent_at: dict[int, int] = {}
     latencies: list[float] = []
     counters = {"dropped": 0, "corrupted": 0, "cut": 0}
-    watchdog_stops = 0
+    watchdog_reports = 0
     last_target = (0, 0)
     last_command = ""
     lat = cfg.camera.latency_frames
@@ -357,6 +384,9 @@ def simulate_firmware(
             while pending and pending[0][0] <= now:
                 firmware.rx(bytes([pending.pop(0)[1]]))
             tx = firmware.tx_read()
+            for reply in chip_parser.feed(tx):
+                if isinstance(reply, StatusReply):
+                    chip_answered(reply)
             for b in tx:
                 back_free = max(back_free, float(now)) + tx_line
                 if faults.cut(back_free / hz):
@@ -366,9 +396,16 @@ def simulate_firmware(
             if inflight and inflight[0][0] <= now:
                 deliver()
 
+    def chip_answered(reply: StatusReply) -> None:
+        # Every frame the chip accepts it answers; the reply echoes the frame's seq.
+        accepted.append((arrived_at.get(reply.seq, float(now)), reply.seq, reply.flags))
+        for i, v in enumerate((reply.rx_dropped, reply.frame_errors)):
+            chip_counts[i] += (v - chip_counts[2 + i]) & 0xFF
+            chip_counts[2 + i] = v
+
     def deliver() -> None:
         # Reply bytes that have arrived by now, each at its own arrival tick.
-        nonlocal watchdog_stops, last_target, last_command
+        nonlocal watchdog_reports, last_target, last_command
         while inflight and inflight[0][0] <= now:
             arrived, b = inflight.pop(0)
             for reply in parser.feed(bytes([b])):
@@ -378,7 +415,8 @@ def simulate_firmware(
                 if start is not None:
                     latencies.append((arrived - start) / hz)
                 if reply.flags & REPLY_FLAG_WATCHDOG:
-                    watchdog_stops += 1
+                    watchdog_reports += 1
+                    reported.append((arrived, reply.seq))
                 last_target = (reply.left_rate_q, reply.right_rate_q)
                 last_command = reply.command or ""
 
@@ -431,12 +469,17 @@ def simulate_firmware(
                 counters["corrupted"] += 1
             pending.append((math.ceil(arrive - rx_lead), b))
         line_free = start + len(message) * byte_ticks
+        arrived_at[seq] = line_free
         out["lr"][k] = dequantise_rate(last_target[0])
         out["rr"][k] = dequantise_rate(last_target[1])
         letters.append(last_command if last_command in COMMAND_CODES else "")
         if progress is not None:
             progress(k)
 
+    events = _watchdog_stops(accepted, reported, end_tick=now, hz=hz)
+    stopped = np.zeros(n, dtype=bool)
+    for e in events:
+        stopped |= (t >= e.start_s) & (t < (e.end_s if e.end_s is not None else math.inf))
     proj = project_ball(cfg.camera, out["x"], out["y"], out["th"], bx, by)
     run = SimRun(
         scenario=scenario.name,
@@ -471,10 +514,99 @@ def simulate_firmware(
         mode=mode,
         position_steps=steps,
         reply_latency_s=np.asarray(latencies, dtype=np.float64),
-        watchdog_stops=watchdog_stops,
+        watchdog_stops=len(events),
         frames_sent=n,
         replies=len(latencies),
         bytes_dropped=counters["dropped"],
         bytes_corrupted=counters["corrupted"],
         bytes_cut=counters["cut"],
+        watchdog_events=events,
+        watchdog_stopped=stopped,
+        watchdog_reports=watchdog_reports,
+        chip_rx_dropped=chip_counts[0],
+        chip_frame_errors=chip_counts[1],
+        faults=faults,
+    )
+
+
+def _watchdog_stops(
+    accepted: list[tuple[float, int, int]], reported: list[tuple[float, int]], *, end_tick: float, hz: int
+) -> tuple[WatchdogStop, ...]:
+    """The watchdog's stops from the chip's answered frames ``(tick, seq, flags)``, in order.
+
+    A reply with the watchdog flag ends a stop that began :data:`WATCHDOG_S` after the
+    previous answered frame (or the reset); a silence longer than that at the end is a
+    stop still open.  ``reported``: ``(tick, seq)`` of each flagged reply the host received,
+    in order: the wire keeps the order and only loses bytes, so they are the chip's flagged
+    replies less the lost ones, matched by their seq.
+    """
+    wd = WATCHDOG_S * hz
+    out: list[WatchdogStop] = []
+    prev = 0.0
+    heard = list(reported)
+    for tick, seq, flags in accepted:
+        if flags & REPLY_FLAG_WATCHDOG:
+            got = None
+            if heard and heard[0][1] == seq:
+                got = heard.pop(0)[0] / hz
+            # The chip trips once per silence, never sooner than wd after its last frame.
+            out.append(WatchdogStop(min(prev + wd, tick) / hz, tick / hz, got))
+        prev = tick
+    if end_tick - prev > wd:
+        out.append(WatchdogStop((prev + wd) / hz, None, None))
+    return tuple(out)
+
+
+def save_firmware_run(fl: FirmwareLoopRun, path: str | Path, *, rule_file: str | None = None) -> Path:
+    """Write a firmware-loop run as a run log (:func:`fuzzytrack.sim.run.save_run`) with its link state.
+
+    Per frame, ``truth.extra`` adds ``watchdog_stopped`` (1 while the chip's watchdog holds
+    the motors) and the chip's step counters ``left_steps``/``right_steps``; beside the
+    wheel rates ``left_sps``/``right_sps`` that go to zero on a stop.  Event lines:
+    ``link_cut`` / ``link_restored`` at the cut's ends, ``watchdog_stop`` when the chip
+    stopped the motors, ``watchdog_rearmed`` when a frame reached it again and
+    ``watchdog_reported`` when its flagged reply reached the host.  The header's ``extra``
+    holds the firmware, the message mode, the faults and the link counters.
+    """
+    events: list[tuple[float, str, str]] = []
+    f = fl.faults
+    if f.cut_start_s is not None and f.cut_s > 0:
+        events.append((f.cut_start_s, "link_cut", f"every byte lost both ways for {f.cut_s:g} s"))
+        events.append((f.cut_start_s + f.cut_s, "link_restored", ""))
+    for e in fl.watchdog_events:
+        events.append(
+            (e.start_s, "watchdog_stop", f"no valid frame for {WATCHDOG_S:g} s: both motors stopped")
+        )
+        if e.end_s is not None:
+            events.append((e.end_s, "watchdog_rearmed", "a valid frame reached the chip"))
+        if e.reported_s is not None:
+            events.append((e.reported_s, "watchdog_reported", "reply with the watchdog flag received"))
+    return save_run(
+        fl.run,
+        path,
+        rule_file=rule_file,
+        detector=f"simulated, firmware in the loop ({fl.firmware}, {fl.mode})",
+        frame_extra={
+            "watchdog_stopped": fl.watchdog_stopped,
+            "left_steps": fl.position_steps[:, 0],
+            "right_steps": fl.position_steps[:, 1],
+        },
+        events=events,
+        header_extra={
+            "firmware": fl.firmware,
+            "mode": fl.mode,
+            "faults": asdict(f),
+            "link": {
+                "frames_sent": fl.frames_sent,
+                "replies": fl.replies,
+                "watchdog_stops": fl.watchdog_stops,
+                "watchdog_reports": fl.watchdog_reports,
+                "watchdog_stopped_s": fl.watchdog_stopped_s,
+                "bytes_dropped": fl.bytes_dropped,
+                "bytes_corrupted": fl.bytes_corrupted,
+                "bytes_cut": fl.bytes_cut,
+                "chip_rx_dropped": fl.chip_rx_dropped,
+                "chip_frame_errors": fl.chip_frame_errors,
+            },
+        },
     )

@@ -19,6 +19,7 @@ input, and every controller here is a pure function of its inputs).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -273,7 +274,14 @@ def simulate(
 
 
 def save_run(
-    run: SimRun, path: str | Path, *, rule_file: str | None = None, detector: str | None = None
+    run: SimRun,
+    path: str | Path,
+    *,
+    rule_file: str | None = None,
+    detector: str | None = None,
+    frame_extra: Mapping[str, npt.ArrayLike] | None = None,
+    events: Sequence[tuple[float, str, str]] = (),
+    header_extra: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write ``run`` as a run log (:mod:`fuzzytrack.runlog`) with the true robot and ball state per frame.
 
@@ -281,7 +289,10 @@ def save_run(
     settings; each frame's ``truth.extra`` holds the wheel step rates, the ball's
     visibility, the light level and the noise-free image (``true_found``,
     ``true_x_offset_px``, ``true_box_size_px``) so that :mod:`fuzzytrack.analysis.compare` can
-    recompute the closed-loop metrics from the log alone.
+    recompute the closed-loop metrics from the log alone.  ``frame_extra`` adds per-frame
+    values (arrays of shape ``(n,)``) to ``truth.extra``; ``events`` ``(t_s, event,
+    detail)`` are written as event lines before the first frame at or after ``t_s``;
+    ``header_extra`` goes to the header's ``extra``.
     """
     from fuzzytrack.runlog import FrameRecord, RunHeader, RunLogWriter, TrueState
 
@@ -295,6 +306,7 @@ def save_run(
         detector_params=asdict(cfg.camera),
         rule_file=rule_file,
         mode="simulated",
+        extra=dict(header_extra or {}),
         scenario={
             "name": run.scenario,
             "seed": run.seed,
@@ -305,8 +317,13 @@ def save_run(
         },
     )
     out = Path(path)
+    more = {k: np.asarray(v, dtype=float) for k, v in (frame_extra or {}).items()}
+    queue = sorted(events)
     with RunLogWriter(out, header) as log:
         for k in range(len(run)):
+            while queue and queue[0][0] <= float(run.t_s[k]) + 1e-12:
+                t_e, name, detail = queue.pop(0)
+                log.event(t_e, name, detail, frame_index=k)
             found = bool(run.found[k])
             letter = str(run.command[k])
             log.write(
@@ -333,8 +350,11 @@ def save_run(
                             "true_found": float(run.true_found[k]),
                             "true_x_offset_px": float(run.true_x_offset_px[k]),
                             "true_box_size_px": float(run.true_box_size_px[k]),
+                            **{name: float(v[k]) for name, v in more.items()},
                         },
                     ),
                 )
             )
+        for t_e, name, detail in queue:  # after the last frame
+            log.event(t_e, name, detail)
     return out

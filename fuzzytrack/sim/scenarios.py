@@ -9,7 +9,10 @@ scenario is an object::
      "ball": {"type": "static", "x_m": 1.5, "y_m": -0.5},
      "hidden": [[5.0, 7.0]],          # optional: intervals (s) with the ball occluded
      "lighting": [[0, 1.0], [4, 0.4]],# optional: piecewise-linear light level (1 = nominal)
-     "vision": false}                 # optional: render frames and run the real detector
+     "vision": false,                 # optional: render frames and run the real detector
+     "faults": {"drop_rate": 0.01, "link_cut": {"start_s": 5, "duration_s": 1}}}
+                                      # optional: wire faults of the firmware loop
+                                      # (fuzzytrack.sim.faults; the Python loop has no wire)
 
 World frame: x forward from the robot's start, y to its left, metres; angles counter-
 clockwise.  Ball motions (``ball.type``):
@@ -38,6 +41,8 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from fuzzytrack.sim.faults import WireFaults, parse_faults
 
 __all__ = ["BALL_MOTIONS", "Scenario", "ScenarioError", "default_scenarios_path", "load_scenarios"]
 
@@ -69,6 +74,9 @@ class Scenario:
     lighting: tuple[tuple[float, float], ...] = ((0.0, 1.0),)
     vision: bool = False
     source: str = field(default="", compare=False)
+    # Left out of repr, so that runs without faults keep their experiment chunk ids;
+    # a family's fingerprint adds it when set (fuzzytrack.analysis.experiments).
+    faults: WireFaults | None = field(default=None, repr=False)
 
     def ball_xy(self, t_s: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Ball centre ``(x_m, y_m)`` at times ``t_s`` (arrays of the shape of ``t_s``)."""
@@ -212,6 +220,12 @@ def _parse(entry: Any, where: str, source: str) -> Scenario:
     desc = entry.get("description", "")
     if not isinstance(desc, str):
         raise ScenarioError(f"{where}: field 'description' must be a string")
+    faults = None
+    if "faults" in entry:
+        try:
+            faults = parse_faults(f"{where}: faults", entry["faults"], duration_s=duration)
+        except ValueError as exc:
+            raise ScenarioError(str(exc)) from None
     return Scenario(
         name=name,
         description=desc,
@@ -223,6 +237,7 @@ def _parse(entry: Any, where: str, source: str) -> Scenario:
         lighting=tuple((float(a), float(b)) for a, b in lighting),
         vision=vision,
         source=source,
+        faults=faults,
     )
 
 

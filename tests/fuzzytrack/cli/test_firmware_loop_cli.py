@@ -94,3 +94,46 @@ def test_wire_faults_need_the_firmware_and_a_well_formed_cut(
     assert "apply to --firmware only" in _err_line(capsys)
     assert main([*argv, "--firmware", "host", "--link-cut", "5"]) != 0
     assert "--link-cut must be START_S:LEN_S" in _err_line(capsys)
+
+
+FAULTS_SPEC = Path(__file__).resolve().parents[3] / "fuzzytrack" / "sim" / "data" / "faults.toml"
+
+
+def test_spec_link_cut_is_counted_in_runs_csv_and_the_report(tmp_path: Path) -> None:
+    """The packaged faults spec's 1 s cut: one watchdog stop per firmware run, none for the Python loop."""
+    out = tmp_path / "faults"
+    argv = ["experiment", "run", str(FAULTS_SPEC), "--out", str(out), "--seeds", "2", "--workers", "1"]
+    argv += ["--family", "static_link_cut", "--controller", "fuzzy-fixed", "--firmware", "host", "--quiet"]
+    assert main(argv) == 0
+    with (out / "runs.csv").open(newline="", encoding="utf-8") as f:
+        rows = {(r["controller"], r["seed"]): r for r in csv.DictReader(f)}
+    assert len(rows) == 4
+    for (c, _), r in rows.items():
+        if c == "fuzzy-fixed":  # the Python loop: no wire, no watchdog, empty cells
+            assert r["watchdog_stops"] == "" and r["bytes_cut"] == ""
+        else:
+            assert r["watchdog_stops"] == "1"
+            assert 0.4 < float(r["watchdog_stopped_s"]) < 0.6  # the last 0.5 s of a 1 s cut
+            assert int(r["bytes_cut"]) > 0 and r["bytes_dropped"] == "0"
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Link and watchdog (firmware loops)" in report
+    assert "| static_link_cut | fuzzy-fixed+host | 2 / 2 | 2 |" in report
+    assert "| static_link_cut | fuzzy-fixed | no wire (no firmware) |" in report
+    assert "static_link_cut: drop 0 %, corrupt 0 %, link cut 2-3 s" in report
+    # The command line overrides the spec's cut: none, no stop.
+    out2 = tmp_path / "nocut"
+    assert main([*argv[:4], str(out2), *argv[5:], "--link-cut", "none"]) == 0
+    with (out2 / "runs.csv").open(newline="", encoding="utf-8") as f:
+        stops = {r["watchdog_stops"] for r in csv.DictReader(f) if r["controller"] == "fuzzy-fixed+host"}
+    assert stops == {"0"}
+
+
+def test_a_link_cut_past_the_end_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["experiment", "run", "default", "--out", str(tmp_path / "o"), "--controller", "crisp"]
+    argv += ["--family", "named/static_off_centre", "--firmware", "host"]
+    assert main([*argv, "--link-cut", "11.5:1"]) != 0
+    err = _err_line(capsys)
+    assert "--link-cut (family named/static_off_centre)" in err and "past the end of the run (12 s)" in err
+    assert main([*argv, "--wire-drop", "1.5"]) != 0
+    assert "--wire-drop: must lie in 0..1, got 1.5" in _err_line(capsys)
+    assert not (tmp_path / "o").exists()

@@ -2,18 +2,30 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from fuzzytrack.analysis.metrics import link_metrics
 from fuzzytrack.robot.backends.host import HostFirmware
 from fuzzytrack.robot.controllers import make_controller
+from fuzzytrack.runlog import read_runlog
 from fuzzytrack.sim.camera import CameraParams
-from fuzzytrack.sim.firmware_loop import FirmwareLoopConfig, WireFaults, simulate_firmware
+from fuzzytrack.sim.firmware_loop import (
+    WATCHDOG_S,
+    FirmwareLoopConfig,
+    WatchdogStop,
+    WireFaults,
+    save_firmware_run,
+    simulate_firmware,
+)
 from fuzzytrack.sim.plant import DriveParams
 from fuzzytrack.sim.run import SimConfig
-from fuzzytrack.sim.scenarios import Scenario
+from fuzzytrack.sim.scenarios import Scenario, load_scenarios
 from fuzzytrack.sim.stepgen import DEFAULT_CONFIG
 from tests.tolerances import FIRMWARE_LOOP_HOLD_M, FIRMWARE_LOOP_HOLD_RAD
 
@@ -127,3 +139,110 @@ def test_on_chip_with_a_controller_the_chip_does_not_run(host_firmware: HostFirm
         simulate_firmware(
             _static(1.0, 0.0), make_controller("fuzzy"), host_firmware, loop=FirmwareLoopConfig(on_chip=True)
         )
+
+
+def _cut_scenario(tmp_path: Path, faults: dict[str, object] | None) -> Scenario:
+    """A scenario file with a ``faults`` object (or none), read as a user's file is."""
+    entry: dict[str, object] = {
+        "name": "ahead_cut",
+        "duration_s": 4.0,
+        "seed": 3,
+        "ball": {"type": "static", "x_m": 2.0, "y_m": 0.0},
+    }
+    if faults is not None:
+        entry["faults"] = faults
+    path = tmp_path / "cut.json"
+    path.write_text(json.dumps({"scenarios": [entry]}), encoding="utf-8")
+    return load_scenarios([path], include_default=False)["ahead_cut"]
+
+
+def test_scenario_file_link_cut_shows_a_watchdog_stop_and_counts_one(
+    host_firmware: HostFirmware, tmp_path: Path
+) -> None:
+    """A 1 s cut from the scenario file (no loop option): one stop, in the trajectory and the metrics."""
+    cut_start, cut_s = 1.0, 1.0
+    sc = _cut_scenario(tmp_path, {"link_cut": {"start_s": cut_start, "duration_s": cut_s}})
+    fl = simulate_firmware(sc, make_controller("fuzzy-fixed"), host_firmware)
+    run = fl.run
+    assert fl.faults == WireFaults(cut_start_s=cut_start, cut_s=cut_s) and fl.bytes_cut > 0
+    # One stop, dated from the chip's last frame before the cut plus the watchdog time, ended
+    # by the first frame after the cut, and its flagged reply reached the host just after.
+    (stop,) = fl.watchdog_events
+    assert cut_start + WATCHDOG_S - run.dt_s <= stop.start_s <= cut_start + WATCHDOG_S
+    assert stop.end_s is not None and cut_start + cut_s <= stop.end_s <= cut_start + cut_s + run.dt_s
+    assert stop.reported_s is not None and stop.end_s < stop.reported_s < stop.end_s + 0.03
+    assert fl.watchdog_reports == 1
+    # The trajectory: the stopped frames are the stop's, and the wheels ramp to zero within them.
+    stopped = run.t_s[fl.watchdog_stopped]
+    assert stopped.min() >= stop.start_s and stopped.max() < stop.end_s
+    assert fl.watchdog_stopped.sum() == pytest.approx((stop.end_s - stop.start_s) / run.dt_s, abs=1)
+    tail = fl.watchdog_stopped & (run.t_s >= stop.start_s + 0.3)  # past the ramp down
+    assert tail.any() and np.all(run.left_sps[tail] == 0) and np.all(run.right_sps[tail] == 0)
+    assert np.all(run.left_sps[~fl.watchdog_stopped & (run.t_s > 0.5)] > 0)  # driving otherwise
+    m = link_metrics(fl)
+    assert m.watchdog_stops == 1
+    assert m.watchdog_stopped_s == pytest.approx(stop.end_s - stop.start_s)
+    assert m.bytes_cut == fl.bytes_cut and m.bytes_dropped == 0 and m.chip_frame_errors == 0
+
+
+def test_the_run_log_records_the_watchdog_stop(host_firmware: HostFirmware, tmp_path: Path) -> None:
+    sc = _cut_scenario(tmp_path, {"link_cut": {"start_s": 1.0, "duration_s": 1.0}})
+    fl = simulate_firmware(sc, make_controller("fuzzy-fixed"), host_firmware)
+    log = read_runlog(save_firmware_run(fl, tmp_path / "cut.jsonl"))
+    names = [e.event for e in log.events]
+    assert names == ["link_cut", "watchdog_stop", "link_restored", "watchdog_rearmed", "watchdog_reported"]
+    assert log.header.extra["link"]["watchdog_stops"] == 1
+    assert log.header.extra["faults"]["cut_s"] == 1.0
+    flags = np.array([r.truth.extra["watchdog_stopped"] for r in log.records if r.truth is not None])
+    wheels = np.array([r.truth.extra["left_sps"] for r in log.records if r.truth is not None])
+    np.testing.assert_array_equal(flags, fl.watchdog_stopped.astype(float))
+    assert wheels[flags > 0][-1] == 0.0 and wheels[-1] > 0
+
+
+def test_zero_fault_rates_are_the_fault_free_run_bit_for_bit(
+    host_firmware: HostFirmware, tmp_path: Path
+) -> None:
+    ctl = make_controller("fuzzy-fixed")
+    clean = simulate_firmware(_cut_scenario(tmp_path, None), ctl, host_firmware)
+    zero = simulate_firmware(
+        _cut_scenario(tmp_path, {"drop_rate": 0, "corrupt_rate": 0.0}), ctl, host_firmware
+    )
+    for f in dataclasses.fields(clean.run):
+        a, b = getattr(clean.run, f.name), getattr(zero.run, f.name)
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, b, err_msg=f.name)
+    np.testing.assert_array_equal(clean.position_steps, zero.position_steps)
+    np.testing.assert_array_equal(clean.reply_latency_s, zero.reply_latency_s)
+    assert link_metrics(clean) == link_metrics(zero)
+    assert clean.watchdog_stops == 0 and not clean.watchdog_stopped.any()
+    # A real rate does change the run (the comparison above can fail).
+    lossy = simulate_firmware(_cut_scenario(tmp_path, {"drop_rate": 0.05}), ctl, host_firmware)
+    assert lossy.bytes_dropped > 0 and not np.array_equal(lossy.position_steps, clean.position_steps)
+
+
+def test_fault_draws_are_reproducible_and_seeded_by_the_run(host_firmware: HostFirmware) -> None:
+    ctl = make_controller("fuzzy-fixed")
+    sc = _static(1.0, 0.4, duration_s=2.0)
+    lossy = dataclasses.replace(sc, faults=WireFaults(drop_rate=0.05, corrupt_rate=0.05))
+    a = simulate_firmware(lossy, ctl, host_firmware)
+    b = simulate_firmware(lossy, ctl, host_firmware)
+    c = simulate_firmware(dataclasses.replace(lossy, seed=4), ctl, host_firmware)
+    np.testing.assert_array_equal(a.position_steps, b.position_steps)
+    assert (a.bytes_dropped, a.bytes_corrupted) == (b.bytes_dropped, b.bytes_corrupted)
+    assert (a.bytes_dropped, a.bytes_corrupted, a.chip_rx_dropped) != (
+        c.bytes_dropped,
+        c.bytes_corrupted,
+        c.chip_rx_dropped,
+    )
+    # The loop option still wins over the scenario's faults.
+    d = simulate_firmware(lossy, ctl, host_firmware, loop=FirmwareLoopConfig(faults=WireFaults()))
+    assert d.bytes_dropped == 0 and d.bytes_corrupted == 0
+
+
+def test_a_silent_wire_is_one_stop_still_open_at_the_end(host_firmware: HostFirmware) -> None:
+    loop = FirmwareLoopConfig(faults=WireFaults(drop_rate=1.0))
+    sc = _static(2.0, 0.0, duration_s=1.0)
+    fl = simulate_firmware(sc, make_controller("fuzzy"), host_firmware, loop=loop)
+    # The chip trips once per silence, also after reset when nothing arrives (watchdog.h).
+    assert fl.watchdog_events == (WatchdogStop(WATCHDOG_S, None, None),)
+    assert fl.watchdog_stopped_s == pytest.approx(len(fl.run) * fl.run.dt_s - WATCHDOG_S)
