@@ -70,6 +70,18 @@ class CircleCandidate:
         Standard deviation of the chromaticity ``((G - R), (G - B)) / (R + G + B + 1)``
         over every pixel within 0.8 radii of the centre, ``sqrt(var_1 + var_2)``: small
         for a ball's uniform felt, large where the disk holds bits of other things.
+    rim_contrast : float
+        How far the chromaticity of the surroundings lies from the ball's, where it lies
+        farthest: the ring of :attr:`edge` (1.15 to 1.35 radii) in eight sectors, each
+        sector's mean colour taken as chromaticity ``((G - R), (G - B)) / (R + G + B)``,
+        dark pixels included, over-exposed ones left out; the largest distance from the
+        chromaticity of the ball's mean colour.  A ball is an object: on some side at least
+        its outline is a change of surface, hence of chromaticity, whatever the light
+        (scaling the light scales all three channels and leaves chromaticity alone).  A dim
+        patch of a dim surface, cut out of it only because its surroundings fall below
+        :attr:`PaperParams.min_value`, has the surroundings' own colour on every side
+        (about 0.02; the shared photos' balls 0.05..0.6, the simulator's ball in 30 %
+        light 0.38).  1 when no sector is in the image (nothing to compare with).
     texture : float
         Mean absolute 4-neighbour Laplacian of the brightness ``S = R + G + B`` over the
         same disk, over ``mean(S) + 3`` (the Laplacian of ``(R + G + B) / 3`` over its
@@ -102,6 +114,7 @@ class CircleCandidate:
     roundness: float
     colour_spread: float = 0.0
     texture: float = 0.0
+    rim_contrast: float = 0.0
     washed: bool = False
     log_odds: float = -math.inf
     passed: bool = field(default=False)
@@ -124,6 +137,7 @@ class CircleCandidate:
             washed=self.washed,
             colour_spread=self.colour_spread,
             texture=self.texture,
+            rim_contrast=self.rim_contrast,
         )
 
     @property
@@ -211,6 +225,48 @@ def _disk_detail(image: U8, cx: float, cy: float, r: float) -> tuple[float, floa
     detail = cv2.mean(cv2.absdiff(lap, 0.0), mask=disk)[0]
     texture = detail / (cv2.mean(total, mask=disk)[0] + 3.0)
     return spread, float(texture)
+
+
+#: Rim contrast of a circle whose ring has no sector in the image: no evidence against it.
+_NO_RING = 1.0
+#: Ring sectors of :func:`_rim_contrast` and the least fraction of a sector's pixels that
+#: must be in the image and not over-exposed for its colour to count.
+_RIM_SECTORS = 8
+_RIM_LEAST_SEEN = 0.25
+
+
+def _rim_contrast(image: U8, cx: float, cy: float, r: float, ball_bgr: tuple[float, float, float]) -> float:
+    """Largest chromaticity distance between the ball's mean colour and a ring sector's (see
+    :class:`CircleCandidate`); ``image`` coordinates, the ring clipped to the image."""
+    h, w = image.shape[:2]
+    ro, ri = 1.35 * r, 1.15 * r
+    x0, y0 = max(0, math.floor(cx - ro)), max(0, math.floor(cy - ro))
+    x1, y1 = min(w, math.ceil(cx + ro) + 1), min(h, math.ceil(cy + ro) + 1)
+    if x1 <= x0 or y1 <= y0:
+        return _NO_RING
+    dy, dx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
+    dx -= np.float32(cx)
+    dy -= np.float32(cy)
+    d2 = dx * dx + dy * dy
+    window = image[y0:y1, x0:x1]
+    seen = (d2 > ri * ri) & (d2 <= ro * ro) & (window.max(axis=2) < CLIP_LEVEL)
+    sx, sy = dx[seen], dy[seen]
+    # Octant of each ring pixel from the signs of dx, dy and which is larger: no arctan.
+    idx = (sy < 0).astype(np.int64) * 4 + (sx < 0).astype(np.int64) * 2 + (np.abs(sx) < np.abs(sy))
+    px = window[seen].astype(np.float64)
+    n = np.bincount(idx, minlength=_RIM_SECTORS)
+    # A whole ring has pi (1.35^2 - 1.15^2) r^2 pixels, an eighth of them per sector.
+    least = max(3.0, _RIM_LEAST_SEEN * math.pi * (ro * ro - ri * ri) / _RIM_SECTORS)
+    ok = n >= least
+    if not ok.any():
+        return _NO_RING
+    b, g, rr = (np.bincount(idx, weights=px[:, k], minlength=_RIM_SECTORS)[ok] for k in range(3))
+    total = b + g + rr + n[ok]  # + 1 per pixel, as for the ball's mean colour
+    bb, bg, br = ball_bgr
+    ball_total = bb + bg + br + 1.0
+    d_gr = (g - rr) / total - (bg - br) / ball_total
+    d_gb = (g - b) / total - (bg - bb) / ball_total
+    return float(np.sqrt(d_gr * d_gr + d_gb * d_gb).max())
 
 
 def circle_check(
@@ -334,12 +390,13 @@ def circle_check(
         total = bgr[0] + bgr[1] + bgr[2] + 1.0
         green_red = (bgr[1] - bgr[2]) / total
         emphasis = max(0.0, (2.0 * bgr[1] - bgr[2] - bgr[0]) / total)
-        spread = texture = 0.0
+        spread = texture = contrast = 0.0
         log_odds = -math.inf
         if min_r <= r <= max_r and visible >= 0.5:
             # Inside the circle check's gates: the disk's own colour spread and texture, then
             # the ball model weighs every measure (outside them a candidate is never passed).
             spread, texture = _disk_detail(image, cx + wx0, cy + wy0, r)
+            contrast = _rim_contrast(image, cx + wx0, cy + wy0, r, (bgr[0], bgr[1], bgr[2]))
             log_odds = model.log_odds(
                 feature_vector(
                     fill=fill,
@@ -352,6 +409,7 @@ def circle_check(
                     washed=washed,
                     colour_spread=spread,
                     texture=texture,
+                    rim_contrast=contrast,
                 )
             )
         return CircleCandidate(
@@ -371,6 +429,7 @@ def circle_check(
             roundness=roundness,
             colour_spread=spread,
             texture=texture,
+            rim_contrast=contrast,
             washed=washed,
             log_odds=log_odds,
             passed=log_odds >= threshold,

@@ -24,7 +24,8 @@ least :attr:`BallModel.min_log_odds`, chosen in training as the highest recall t
 keeps the false positives on the ball-free crops within a budget.  Clipping also means
 that a kind of object the training crops never showed cannot score below the least
 they did; the *ball ranges* (:data:`LIMITED`) veto candidates whose colour spread or
-texture lies outside the range of every training ball (issue 16 item 22).
+texture lies outside the range of every training ball, or that stand out from their
+surroundings' chromaticity less than any training ball did (issue 16 item 22).
 
 :func:`vision.training.fit_ball_model` fits the model (``fuzzytrack vision-fit``);
 the default, ``vision/data/ball_model.json``, was fitted on the shared tennis photos
@@ -71,6 +72,7 @@ FEATURES: tuple[str, ...] = (
     "log_colour_spread",
     "log_colour_spread_sq",
     "log_texture",
+    "log_rim_contrast",
 )
 
 #: Features with a *ball range*: a candidate beyond the range every training ball lay in,
@@ -83,8 +85,17 @@ FEATURES: tuple[str, ...] = (
 #: threshold (:func:`vision.training.fit_ball_model`).  A brightness limit (darker than
 #: any ball seen: a dim patch in a dark scene) was tried and left out: it also vetoed
 #: the simulator's ball in dim light (``fuzzytrack.sim``, scenario ``lighting_change``),
-#: which is darker than the dim patches it was meant for.
-LIMITED: tuple[str, ...] = ("log_colour_spread", "log_texture")
+#: which is darker than the dim patches it was meant for.  What tells such a patch from a
+#: ball is not its brightness but its outline: a patch of a dim surface cut out only by the
+#: darkness threshold has its surroundings' chromaticity on every side, a ball differs from
+#: its surroundings somewhere on its rim, in any light (``log_rim_contrast``, lower limit
+#: only: see :data:`LOWER_ONLY`).
+LIMITED: tuple[str, ...] = ("log_colour_spread", "log_texture", "log_rim_contrast")
+
+#: Limited features whose ball range limits at its low end only: a ball may stand out from
+#: its surroundings more than any training ball did (a saturated red or blue background),
+#: never less.
+LOWER_ONLY: tuple[str, ...] = ("log_rim_contrast",)
 
 #: Each ball range is widened by this fraction of its width at both ends before it
 #: limits (a tolerance for balls a little beyond the training ones: the simulator's
@@ -94,7 +105,7 @@ LIMIT_MARGIN = 0.1
 #: Features that enter only through their ball range, with no fitted weight: texture as
 #: a weighed feature took the colour spread's weight and let a ball-coloured cross on a
 #: flat background pass (``tests/vision/test_circle.py``); as a limit it only vetoes.
-UNWEIGHTED: tuple[str, ...] = ("log_texture",)
+UNWEIGHTED: tuple[str, ...] = ("log_texture", "log_rim_contrast")
 
 #: Log-odds lost per unit of a :data:`LIMITED` feature beyond the training balls' range:
 #: 10 % outside costs about 1.9, a factor of 1.3 about 5 (more than the evidence of a
@@ -109,6 +120,8 @@ _LOG_CUT_RADIUS = math.log(65.0)
 _SPREAD_FLOOR = 1e-3
 #: Floor of the texture before its logarithm (a flat 8-bit colour has 0).
 _TEXTURE_FLOOR = 1e-3
+#: Floor of the rim contrast before its logarithm (chromaticity units).
+_CONTRAST_FLOOR = 1e-3
 
 
 class BallModelError(ValueError):
@@ -127,6 +140,7 @@ def feature_vector(
     washed: bool,
     colour_spread: float,
     texture: float,
+    rim_contrast: float,
 ) -> F64:
     """The :data:`FEATURES` of one candidate (see :class:`vision.circle.CircleCandidate`).
 
@@ -159,14 +173,20 @@ def feature_vector(
         Brightness detail over the inner disk relative to its brightness (logarithm:
         felt has a window of fine texture; a flat cap or a solid print has less, a
         halftone print more).  Used only through its ball range (:data:`UNWEIGHTED`).
+    rim_contrast : float, keyword-only
+        Largest chromaticity distance between the ball and a sector of the ring around
+        it (logarithm: a ball differs from its surroundings somewhere, a dim patch cut
+        out of a dim surface by the darkness threshold nowhere).  Used only through the
+        low end of its ball range (:data:`UNWEIGHTED`, :data:`LOWER_ONLY`).
 
     Returns
     -------
-    ndarray, shape (13,), float64
+    ndarray, shape (14,), float64
     """
     lr = math.log(max(radius_px, 1.0))
     ls = math.log(max(colour_spread, _SPREAD_FLOOR))
     lt = math.log(max(texture, _TEXTURE_FLOOR))
+    lc = math.log(max(rim_contrast, _CONTRAST_FLOOR))
     return np.array(
         [
             math.log(max(fill, _FLOOR)),
@@ -182,6 +202,7 @@ def feature_vector(
             ls,
             ls * ls,
             lt,
+            lc,
         ],
         dtype=np.float64,
     )
@@ -255,7 +276,7 @@ class BallModel:
     ball_low, ball_high : ndarray, shape (K,)
         Range of each :data:`LIMITED` feature over the training balls (``-inf``, ``inf``
         for the others); beyond it, widened by :data:`LIMIT_MARGIN`, a candidate loses
-        :data:`LIMIT_SLOPE` log-odds per unit.
+        :data:`LIMIT_SLOPE` log-odds per unit (below it only, for :data:`LOWER_ONLY`).
     provenance : dict
         What it was fitted on and how (labels file and its sha256, counts, penalty,
         false-positive budget, the command).
@@ -289,8 +310,9 @@ class BallModel:
             raise BallModelError("BallModel: every scale must be positive")
         finite = np.isfinite(self.ball_low) & np.isfinite(self.ball_high)
         margin = np.where(finite, LIMIT_MARGIN * (np.where(finite, self.ball_high - self.ball_low, 0.0)), 0.0)
+        lower_only = np.array([f in LOWER_ONLY for f in self.features])
         object.__setattr__(self, "_limit_low", self.ball_low - margin)
-        object.__setattr__(self, "_limit_high", self.ball_high + margin)
+        object.__setattr__(self, "_limit_high", np.where(lower_only, np.inf, self.ball_high + margin))
 
     def log_odds(self, x: F64) -> float:
         """Log-odds that a candidate with features ``x`` (shape (K,)) is a ball."""

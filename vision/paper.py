@@ -34,8 +34,9 @@ modules in this order:
    highlight) count neither for nor against.  The candidate with the highest log-odds
    is the ball when they reach :attr:`PaperParams.log_odds_threshold`
    (:attr:`CircleCandidate.score`).  A candidate whose colour spread or texture lies
-   outside the range of every training ball (a flat-coloured cap, a halftone print) is
-   vetoed (:data:`vision.evidence.LIMITED`).
+   outside the range of every training ball (a flat-coloured cap, a halftone print), or
+   whose surroundings have its own chromaticity on every side (a dim patch cut out of a
+   dim surface by the darkness threshold), is vetoed (:data:`vision.evidence.LIMITED`).
 7. **Centre of gravity** ``X = sum(x_n) / n``, ``Y = sum(y_n) / n`` (eq. 2) and the
    bounding box of the ball-coloured pixels inside the chosen cluster's circle.
 

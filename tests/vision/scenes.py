@@ -81,3 +81,32 @@ def halftone_print(
     img[disk] = (img[disk] * (1.0 - tint) + np.array(ink) * tint).astype(np.uint8)
     img[disk & dots] = ink
     return img
+
+
+def dim_light_pool(
+    r: float = 15.0,
+    *,
+    surface_g: float = 28.0,
+    peak: float = 2.2,
+    tint: tuple[float, float, float] = (0.6, 1.0, 0.8),
+    seed: int = 0,
+) -> npt.NDArray[np.uint8]:
+    """A dark olive surface under a soft pool of light centred at (320.3, 240.6), saved as JPEG.
+
+    The surface's green is ``surface_g`` (below the detector's ``min_value`` of 40) times
+    ``1 + (peak - 1) exp(-d^2 / 2 s^2)``, with ``s`` chosen so that the green crosses 40
+    at ``d = r``: the darkness threshold cuts a round disk of radius ``r`` out of one
+    surface, whose chromaticity (``tint``, BGR, green excess 0.25) is the same inside
+    and outside the disk.  Webcam noise (3 grey levels) and JPEG at quality 90, as a
+    photo of a dark scene.
+    """
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:480, 0:640].astype(np.float64)
+    d2 = (xx - 320.3) ** 2 + (yy - 240.6) ** 2
+    s = r / np.sqrt(2.0 * np.log((peak - 1.0) / (40.0 / surface_g - 1.0)))
+    g = surface_g * (1.0 + (peak - 1.0) * np.exp(-d2 / (2.0 * s * s)))
+    img = np.stack([g * c for c in tint], axis=-1) + rng.normal(0.0, 3.0, (480, 640, 3))
+    ok, buf = cv2.imencode(".jpg", img.clip(0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, 90])
+    assert ok
+    out: npt.NDArray[np.uint8] = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    return out

@@ -11,7 +11,9 @@ import cv2
 import numpy as np
 import pytest
 
-from tests.vision.scenes import TENNIS_BGR, clutter, draw_ball, halftone_print
+from fuzzytrack.sim import CameraParams
+from fuzzytrack.sim.render import SceneRenderer
+from tests.vision.scenes import TENNIS_BGR, clutter, dim_light_pool, draw_ball, halftone_print
 from vision import FastDetector, PaperDetector
 from vision.crossval import cross_validate, cross_validate_ball_model
 from vision.evaluate import evaluate_photos
@@ -20,12 +22,14 @@ from vision.evidence import (
     LIMIT_MARGIN,
     LIMIT_SLOPE,
     LIMITED,
+    LOWER_ONLY,
     UNWEIGHTED,
     BallModel,
     BallModelError,
     default_ball_model,
     fit_logistic,
 )
+from vision.params import PaperParams
 from vision.training import choose_threshold, collect_candidates, fit_ball_model, photo_outcomes
 
 
@@ -107,7 +111,10 @@ def test_a_feature_beyond_the_balls_range_costs_log_odds_at_the_limit_slope() ->
             y[k] = edge
             assert m.log_odds(y) == pytest.approx(weighed(y))  # the widened range's end: no loss
             y[k] = edge + step
-            assert m.log_odds(y) == pytest.approx(weighed(y) - LIMIT_SLOPE * 0.5)
+            cost = 0.0 if name in LOWER_ONLY and step > 0 else LIMIT_SLOPE * 0.5
+            assert m.log_odds(y) == pytest.approx(weighed(y) - cost)
+    # A ball may stand out from its surroundings more than any training ball: no upper limit.
+    assert LOWER_ONLY == ("log_rim_contrast",)
     # Unweighed features carry no fitted weight: only their limits count.
     for name in UNWEIGHTED:
         assert m.weights[FEATURES.index(name) + 1] == 0.0
@@ -132,7 +139,7 @@ def test_the_ball_range_is_the_training_balls_range_and_leaves_the_threshold(tmp
 # -- the kinds of false positive of issue 16 item 22 ------------------------------------------
 # Each scene was detected by the model shipped before the ball-range limits (log-odds
 # 0.4 to 4.3 above its threshold) and is vetoed now; a felt ball in the same scene still
-# passes.  (A dim patch in a dark scene is not addressed: see vision.evidence.LIMITED.)
+# passes.
 
 
 def test_a_small_flat_coloured_cap_is_not_a_ball() -> None:
@@ -159,6 +166,62 @@ def test_a_halftone_print_is_not_a_ball(r: float) -> None:
     assert PaperDetector().detect(draw_ball(paper, 320.0, 240.0, r)).found  # felt on the same paper
 
 
+def _without_rim_limit() -> PaperParams:
+    """The shipped model with the rim-contrast limit taken away (the model before it)."""
+    m = default_ball_model()
+    low = m.ball_low.copy()
+    low[FEATURES.index("log_rim_contrast")] = -np.inf
+    return PaperParams(model=dataclasses.replace(m, ball_low=low))
+
+
+def _mean_level(img: np.ndarray, cx: float, cy: float, r: float) -> float:
+    """Mean grey level of the three channels within 0.8 r of (cx, cy)."""
+    yy, xx = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
+    return float(img[np.hypot(xx - cx, yy - cy) <= 0.8 * r].mean())
+
+
+#: The simulator's dim ball: scenario ``lighting_change`` (seed 7) dims the light to 30 %
+#: while its ball is 1.1-1.4 m ahead; 0.7 m is where the robot takes it to.
+_SIM_DIM_BALLS = [(1.2, 0.0), (0.7, 0.1)]
+
+
+@pytest.mark.parametrize("r", [15.0, 25.0])
+def test_a_dim_patch_in_a_dark_scene_is_not_a_ball(r: float) -> None:
+    # A pool of light on a dark olive surface: the darkness threshold cuts a round,
+    # well-filled disk out of it whose surroundings have its own chromaticity on every
+    # side (vision.circle.CircleCandidate.rim_contrast).
+    img = dim_light_pool(r)
+    st = PaperDetector().stages(img)
+    c = st.candidates[0]
+    assert c.radius_px == pytest.approx(r, abs=1.0) and c.fill > 0.95 and c.edge > 0.95
+    assert math.log(c.rim_contrast) < default_ball_model().ball_low[FEATURES.index("log_rim_contrast")]
+    assert st.chosen is None and not FastDetector().detect(img).found
+    # Without the rim-contrast limit both detectors took it for a ball.
+    assert PaperDetector(params=_without_rim_limit()).detect(img).found
+    assert FastDetector(params=_without_rim_limit()).detect(img).found
+    # Brightness cannot tell it from the simulator's dim ball: the patch is the brighter.
+    sim = SceneRenderer(CameraParams(), seed=7).render((0.0, 0.0, 0.0), _SIM_DIM_BALLS[0], lighting=0.3)
+    ball = PaperDetector().stages(sim).chosen
+    assert ball is not None
+    level = _mean_level(sim, ball.circle_x_px, ball.circle_y_px, ball.radius_px)
+    assert _mean_level(img, c.circle_x_px, c.circle_y_px, c.radius_px) > level
+
+
+@pytest.mark.parametrize("ball", _SIM_DIM_BALLS)
+def test_the_simulators_ball_in_dim_light_is_kept(ball: tuple[float, float]) -> None:
+    # Lit at 30 %, the rendered ball is darker than the dim patch above, but its outline
+    # is a change of surface: brown floor or off-white wall against yellow-green felt.
+    sim = SceneRenderer(CameraParams(), seed=7)
+    for frame in range(3):
+        img = sim.render((0.0, 0.0, 0.0), ball, lighting=0.3, frame_index=frame)
+        st = PaperDetector().stages(img)
+        assert st.chosen is not None
+        # Inside the training balls' range (0.38 against their 0.05..0.77).
+        low = default_ball_model().ball_low[FEATURES.index("log_rim_contrast")]
+        assert math.log(st.chosen.rim_contrast) > low
+        assert FastDetector().detect(img).found
+
+
 def test_default_model_says_where_it_came_from() -> None:
     prov = default_ball_model().provenance
     assert prov["labels"] == "labels.csv" and len(prov["labels_sha256"]) == 64
@@ -177,7 +240,7 @@ def test_default_model_says_where_it_came_from() -> None:
         ({"scale": [0.0] * len(FEATURES)}, "scale must be positive"),
         ({"ball_range": {"log_texture": [0.0, 1.0]}}, "field 'ball_range' must map"),
         (
-            {"ball_range": {"log_colour_spread": [0, 1], "log_texture": [2, 1]}},
+            {"ball_range": {"log_colour_spread": [0, 1], "log_texture": [2, 1], "log_rim_contrast": [0, 1]}},
             r"field 'ball_range.log_texture' must be \[low, high\]",
         ),
     ],
