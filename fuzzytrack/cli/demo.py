@@ -86,7 +86,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     p.add_argument(
         "--firmware",
         choices=("host", "gpsim"),
-        help="the experiment also runs every controller with the firmware in the loop (NAME+host)",
+        help="the experiment also runs every controller with the firmware in the loop (NAME+host), "
+        "and each example scenario runs once through it too (run logs NAME+host, with the "
+        "scenario's wire faults and the watchdog's stops)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
@@ -159,6 +161,10 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         log_dir=out / "runs",
     )
+    fw_lines: list[str] = []
+    fw_logs: list[Any] = []
+    if args.firmware:
+        fw_lines, fw_logs = _firmware_examples(args, chosen, controllers, config, out)
     cmp = summarise_runs(runs)
     # One seed decides nothing: the examples carry no verdicts (the experiment compares).
     cmp = type(cmp)(runs=cmp.runs, claims=[], replays=cmp.replays, traces=cmp.traces, notes=cmp.notes)
@@ -187,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
 
         summary = summary_json(cmp, files)
         summary["wrote"] += [str(out / "runs" / f"{r.scenario}--{r.controller}.jsonl") for r in runs]
+        summary["wrote"] += [str(p) for p in fw_logs]
         summary["experiment"] = exp_json
         summary["wrote"] += exp_json.get("wrote", [])
         print(json.dumps(summary))
@@ -195,12 +202,49 @@ def run(args: argparse.Namespace) -> int:
     print()
     for line in exp_lines:
         print(line)
+    for line in fw_lines:
+        print(line)
     print(f"({len(runs)} runs in {time.perf_counter() - t0:.1f} s; run logs in {out / 'runs'})")
     for path in files.all[1:]:
         print(f"wrote {path}")
     print(f"wrote {len(runs)} run logs in {out / 'runs'}")
     print(files.markdown)
     return 0
+
+
+def _firmware_examples(
+    args: argparse.Namespace, scenarios: list[Any], controllers: list[Any], config: Any, out: Any
+) -> tuple[list[str], list[Any]]:
+    """Each example scenario once through the firmware loop: run logs and one line per run.
+
+    The scenario's own wire faults apply (``faults`` in its file); the run log records the
+    watchdog's stops (:func:`fuzzytrack.sim.firmware_loop.save_firmware_run`).
+    """
+    from fuzzytrack.analysis.metrics import link_metrics
+    from fuzzytrack.sim.firmware_loop import open_firmware, save_firmware_run, simulate_firmware
+
+    lines = [f"Example runs through the firmware ({args.firmware}; the scenario's own wire faults):"]
+    logs = []
+    fw = open_firmware(args.firmware, needs_tables=any(c.name == "fuzzy-fixed" for c in controllers))
+    try:
+        for sc in scenarios:
+            if sc.vision:
+                lines.append(f"  {sc.name:22s} skipped: the firmware loop runs on the geometric camera model")
+                continue
+            for ctl in controllers:
+                fl = simulate_firmware(sc, ctl, fw, config=config)
+                path = save_firmware_run(fl, out / "runs" / f"{sc.name}--{ctl.name}+{args.firmware}.jsonl")
+                logs.append(path)
+                m = link_metrics(fl)
+                faults = fl.faults.describe() if fl.faults.active else "no faults"
+                lines.append(
+                    f"  {sc.name:22s} {ctl.name + '+' + args.firmware:18s} {faults}: "
+                    f"{m.watchdog_stops} watchdog stop(s), {m.watchdog_stopped_s:.2f} s stopped, "
+                    f"{m.bytes_dropped} dropped / {m.bytes_corrupted} corrupted / {m.bytes_cut} cut bytes"
+                )
+    finally:
+        fw.close()
+    return lines, logs
 
 
 #: Headline comparisons the demo prints.

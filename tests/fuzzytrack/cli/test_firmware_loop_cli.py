@@ -137,3 +137,26 @@ def test_a_link_cut_past_the_end_is_one_line(tmp_path: Path, capsys: pytest.Capt
     assert main([*argv, "--wire-drop", "1.5"]) != 0
     assert "--wire-drop: must lie in 0..1, got 1.5" in _err_line(capsys)
     assert not (tmp_path / "o").exists()
+
+
+def test_demo_firmware_logs_the_example_runs_watchdog_stop(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from fuzzytrack.runlog import read_runlog
+
+    scenarios = FAULTS_SPEC.with_name("faults.json")
+    out = tmp_path / "d"
+    argv = ["demo", "--out", str(out), "--scenarios", str(scenarios), "--scenario", "link_cut_1s"]
+    argv += ["--controller", "fuzzy-fixed", "--firmware", "host", "--no-analysis", "--quiet"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    line = next(ln for ln in printed.splitlines() if "fuzzy-fixed+host" in ln and "link_cut_1s" in ln)
+    assert "link cut 2-3 s: 1 watchdog stop(s)" in line
+    log = read_runlog(out / "runs" / "link_cut_1s--fuzzy-fixed+host.jsonl")
+    assert [e.event for e in log.events][:2] == ["link_cut", "watchdog_stop"]
+    stopped = [r.t_s for r in log.records if r.truth is not None and r.truth.extra["watchdog_stopped"]]
+    # From 0.5 s after the chip's last frame before the cut (t = 2 s) to the first frame after it.
+    assert 2.45 < stopped[0] <= 2.5 and 2.95 < stopped[-1] <= 3.0 + 1e-9, stopped
+    # The Python loop's example of the same scenario has no wire: no watchdog in its log.
+    plain = read_runlog(out / "runs" / "link_cut_1s--fuzzy-fixed.jsonl")
+    assert not plain.events and "watchdog_stopped" not in plain.records[0].truth.extra  # type: ignore[union-attr]
