@@ -43,6 +43,12 @@ _LOG_WRITE = re.compile(r"Wrote: 0x([0-9A-Fa-f]+) to \S+?\((0x[0-9A-Fa-f]+)\)")
 #: symbols give it (``_PORTBbits`` with the .cod loaded).
 _PORT_ADDRESS = {"16f877a": 0x006, "18f4550": 0xF8A}
 _SYMBOL_VALUE = re.compile(r"^(_\w+) = 0x([0-9A-Fa-f]+)\s*$")
+#: ``txsta`` as gpsim prints it (``_TXSTAbits = 0x26`` with the .cod symbols, else ``txsta = 0x26``).
+_TXSTA_VALUE = re.compile(r"^_?txsta\w* = 0x([0-9A-Fa-f]+)\s*$", re.IGNORECASE)
+#: A line of gpsim's breakpoint listing: ``2: p16f877a Execution at ...``, ``3: cycle ...``.
+_BREAK_NUMBER = re.compile(r"^(\d+): ")
+#: TXSTA bit 1, TRMT: the transmit shift register is empty (PIC16F87XA / PIC18F4550 datasheets).
+_TXSTA_TRMT = 0x02
 
 
 #: What the PIC image is built from, below the firmware folder.
@@ -156,12 +162,26 @@ class GpsimFirmware:
         self.boot_output = self.tx_read()
 
     def _boot(self, boot_s: float) -> None:
-        """Run the firmware's start-up (LED blink) and zero the step counts."""
+        """Run the firmware's start-up (LED blink) and zero the step counts.
+
+        Raises
+        ------
+        OSError
+            The chip's UART transmitter is busy although the firmware has sent nothing
+            yet: it would never answer (see :meth:`reset`).
+        """
         if self._symbols:
             self._pending_cmds.append("run")  # to the _pic_ready breakpoint
-            self._sync()
         else:
-            self.advance_ticks(int(boot_s * self.tick_hz))
+            self._pending_cmds.append(f"step {int(boot_s * self.tick_hz)}")
+        self._pending_cmds.append("txsta")
+        txsta = [int(m.group(1), 16) for line in self._sync() if (m := _TXSTA_VALUE.match(line.strip()))]
+        if not txsta or not txsta[-1] & _TXSTA_TRMT:
+            shown = f"0x{txsta[-1]:02X}" if txsta else "unreadable"
+            raise OSError(
+                f"gpsim: the chip's UART transmitter is stuck after start-up (TXSTA {shown}, TRMT clear "
+                f"with nothing sent); gpsim's last errors: {self.transcript[-3:]}"
+            )
         self._pos = [0, 0]
         self._pulses = [0, 0]
 
@@ -208,10 +228,49 @@ class GpsimFirmware:
             self._port = new
 
     def reset(self) -> None:
-        """Processor reset (``reset`` command): the firmware restarts from its reset vector."""
-        self._pending_cmds.append("reset")
+        """Processor reset (``reset`` command): the firmware restarts from its reset vector.
+
+        The transmitter is switched off first (``txsta = 0``): gpsim 0.31's reset writes
+        TXREG's reset value while TXEN is still set, which starts a phantom transmission
+        timed by the baud-rate generator; the reset then stops that generator, and when
+        the phantom's next bit falls due before the firmware has restarted it (a reset
+        within about 45 cycles before a baud clock edge on the 16F877A: 1 in 12 phases),
+        gpsim schedules the bit at a cycle already gone by ("Cycle break point was
+        ignored"), the shift register never empties, TXSTA.TRMT stays 0 and the chip never
+        transmits again.  Clearing TXEN first ends any transmission (gpsim's
+        ``stop_transmitting``), as the real chip's reset does, and the phantom never starts.
+        """
+        self._leave_interrupt()
+        self._pending_cmds += ["txsta = 0", "reset"]
         self._sync()
         self._boot(0.0 if self._symbols else 3.0)
+
+    def _breakpoints(self, lines: list[str] | None = None) -> set[int]:
+        """Numbers of the breakpoints gpsim lists (``break``: ``N: what``)."""
+        listing = self._session.sync(["break"]) if lines is None else lines
+        return {int(m.group(1)) for line in listing if (m := _BREAK_NUMBER.match(line.strip()))}
+
+    def _leave_interrupt(self) -> None:
+        """Run on to the main loop's ``_app_poll``, out of the interrupt routine.
+
+        gpsim 0.31 keeps its own "in the interrupt routine" state, which only ``retfie``
+        clears and its ``reset`` does not: a reset while the Timer2 interrupt runs (some
+        300 of every 1,000 cycles) left a chip that never took another interrupt, so it
+        stepped no motor, lost the bytes it was sent (the 2-byte FIFO overran) and answered
+        nothing.  Reset from the main loop, the chip restarts whole.  The main loop passes
+        ``_app_poll`` every few hundred cycles (a fuzzy update, the longest, takes about
+        2,000); a firmware stuck elsewhere shows as gpsim not answering.  Without the
+        image's symbols there is no address to stop at, and nothing is done.
+
+        No cycle limit rides along: gpsim's ``clear`` removes a cycle breakpoint from its
+        list but not from its cycle queue, which still halts a later run there.
+        """
+        if not self._symbols:
+            return
+        before = self._breakpoints()
+        ours = self._breakpoints(self._session.sync(["break e _app_poll", "break"])) - before
+        self._pending_cmds += ["run", *(f"clear {n}" for n in sorted(ours))]
+        self._sync()
 
     def rx(self, data: bytes) -> None:
         """Queue bytes for the usart module to shift into the chip (sent with the next step)."""

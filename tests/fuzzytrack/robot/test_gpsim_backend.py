@@ -1,11 +1,15 @@
-"""The gpsim back end's choice of hex: a hex older than its sources is rebuilt, not run."""
+"""The gpsim back end: its choice of hex (a hex older than its sources is rebuilt, not run)
+and its reset (the chip answers after a reset at any phase of its baud clock)."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
-from fuzzytrack.robot.backends.gpsim import _is_current
+import pytest
+
+from fuzzytrack.robot.backends.gpsim import GpsimFirmware, _is_current
+from fuzzytrack.robot.protocol import ReplyParser, StatusReply, encode_measurement
 
 
 def _tree(root: Path) -> Path:
@@ -36,3 +40,30 @@ def test_a_hex_older_than_one_source_is_not(tmp_path: Path) -> None:
 
 def test_a_missing_hex_is_not_current(tmp_path: Path) -> None:
     assert not _is_current(tmp_path / "build" / "16f877a" / "fw.hex", tmp_path)
+
+
+#: The 16F877A's baud clock at 9,600 baud: (SPBRG 129 + 1) x 16 oscillator periods = 520 cycles.
+BRG_PERIOD_CYCLES = 520
+
+
+@pytest.mark.toolchain
+@pytest.mark.slow
+def test_the_chip_answers_after_a_reset_at_every_phase_of_its_baud_clock(pic_toolchain: Path) -> None:
+    """A reset landing a few cycles before a baud clock edge once left gpsim's transmitter
+    busy for good (TXSTA.TRMT clear), so the next run got no reply at all.
+
+    gpsim is deterministic: the reset phase only moves with the cycles run before it, so
+    the resets here step through one baud clock period in 24-cycle strides (the bad window
+    was some 45 cycles wide), each followed by one measurement frame that must be answered.
+    """
+    fw = GpsimFirmware(chip="pic16f877a")
+    try:
+        for k, extra in enumerate(range(0, BRG_PERIOD_CYCLES, 24)):
+            fw.advance_ticks(1_000 + extra)
+            fw.reset()  # raised OSError (transmitter stuck) at 3 of these phases before the fix
+            fw.rx(encode_measurement(k, found=True, fuzzy=True, x_offset_px=40.0, box_size_px=60.0))
+            fw.advance_ticks(150_000)  # 30 ms: the 7 bytes in, the 9-byte reply out
+            replies = [r for r in ReplyParser().feed(fw.tx_read()) if isinstance(r, StatusReply)]
+            assert [r.seq for r in replies] == [k], f"reset {extra} cycles later: {replies}"
+    finally:
+        fw.close()

@@ -18,7 +18,7 @@ import pytest
 from fuzzytrack.robot.backends.gpsim import GpsimFirmware
 from fuzzytrack.robot.backends.host import HostFirmware
 from fuzzytrack.robot.controllers import make_controller
-from fuzzytrack.sim.firmware_loop import open_firmware, simulate_firmware
+from fuzzytrack.sim.firmware_loop import FirmwareLoopRun, open_firmware, simulate_firmware
 from fuzzytrack.sim.scenarios import Scenario
 from tests.tolerances import GPSIM_LOOP_FRAME_STEPS, GPSIM_LOOP_TOTAL_STEPS
 
@@ -94,16 +94,10 @@ def test_experiment_run_firmware_gpsim_adds_rows_for_the_chosen_target(
     assert abs(float(chip["fraction_in_zone"]) - float(python["fraction_in_zone"])) < 0.1
 
 
-def test_gpsim_loop_holds_still_with_the_ball_dead_ahead_at_the_stop_distance(pic_toolchain: Path) -> None:
-    """The hex itself, given the stop-band box dead ahead (154 px at 0.31 m), keeps the robot still.
-
-    Its own gpsim session: a session reset after this run answered no frame of the next run
-    (reproducible, cause not yet found: see the README's gpsim-loop notes); the module's
-    session serves the others.
-    """
+def _hold_still_run(fw: GpsimFirmware) -> FirmwareLoopRun:
+    """The stop-band box dead ahead (154 px at 0.31 m), no dropouts, 2 s."""
     from fuzzytrack.sim.camera import CameraParams
     from fuzzytrack.sim.run import SimConfig
-    from tests.tolerances import FIRMWARE_LOOP_HOLD_M, FIRMWARE_LOOP_HOLD_RAD
 
     ahead = Scenario(
         name="static_ahead",
@@ -113,11 +107,16 @@ def test_gpsim_loop_holds_still_with_the_ball_dead_ahead_at_the_stop_distance(pi
         ball={"type": "static", "x_m": 0.31, "y_m": 0.0},
     )
     config = SimConfig(camera=CameraParams(dropout_prob=0.0))
-    fw = open_firmware("gpsim", target="16f877a")
-    try:
-        fl = simulate_firmware(ahead, make_controller("fuzzy-fixed"), fw, config=config)
-    finally:
-        fw.close()
+    return simulate_firmware(ahead, make_controller("fuzzy-fixed"), fw, config=config)
+
+
+def test_gpsim_loop_holds_still_with_the_ball_dead_ahead_at_the_stop_distance(
+    gpsim_firmware: GpsimFirmware,
+) -> None:
+    """The hex itself, given the stop-band box dead ahead, keeps the robot still."""
+    from tests.tolerances import FIRMWARE_LOOP_HOLD_M, FIRMWARE_LOOP_HOLD_RAD
+
+    fl = _hold_still_run(gpsim_firmware)
     run = fl.run
     assert fl.firmware == "gpsim" and fl.replies >= len(run) - 2
     after = run.t_s >= 0.5  # the first frame carries no measurement yet (camera latency)
@@ -125,6 +124,23 @@ def test_gpsim_loop_holds_still_with_the_ball_dead_ahead_at_the_stop_distance(pi
     moved = np.hypot(run.x_m[after] - run.x_m[k0], run.y_m[after] - run.y_m[k0])
     assert moved.max() < FIRMWARE_LOOP_HOLD_M
     assert np.abs(run.theta_rad[after] - run.theta_rad[k0]).max() < FIRMWARE_LOOP_HOLD_RAD
+
+
+def test_a_run_right_after_the_hold_still_run_in_the_same_session_is_answered(
+    gpsim_firmware: GpsimFirmware,
+) -> None:
+    """Two runs back to back in one gpsim session: the second one gets its replies.
+
+    gpsim's ``reset`` between them once left the chip mute (a reset inside the interrupt
+    routine, or a few cycles before a baud clock edge: GpsimFirmware.reset); every phase of
+    the reset is covered by tests/fuzzytrack/robot/test_gpsim_backend.py.
+    """
+    first = _hold_still_run(gpsim_firmware)
+    side = Scenario(name="static_right", description="", duration_s=1.0, seed=5, ball=_off_side().ball)
+    second = simulate_firmware(side, make_controller("fuzzy-fixed"), gpsim_firmware)
+    assert first.replies >= len(first.run) - 2
+    assert second.replies >= len(second.run) - 2
+    assert second.position_steps[-1, 0] > second.position_steps[-1, 1]  # it turns toward the ball
 
 
 def test_gpsim_loop_link_cut_stops_the_wheels_within_watchdog_plus_ramp(
