@@ -9,6 +9,7 @@ clusters of over-exposed pixels (:func:`washed_out_candidates`).  See
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -72,15 +73,16 @@ class CircleCandidate:
         for a ball's uniform felt, large where the disk holds bits of other things.
     rim_contrast : float
         How far the chromaticity of the surroundings lies from the ball's, where it lies
-        farthest: the ring of :attr:`edge` (1.15 to 1.35 radii) in eight sectors, each
-        sector's mean colour taken as chromaticity ``((G - R), (G - B)) / (R + G + B)``,
-        dark pixels included, over-exposed ones left out; the largest distance from the
+        farthest: the ring of :attr:`edge` (1.15 to 1.35 radii, sampled about once a
+        pixel on the circles at 1.2 and 1.3 radii) in eight sectors, each sector's mean
+        colour taken as chromaticity ``((G - R), (G - B)) / (R + G + B)``, dark pixels
+        included, over-exposed ones left out; the largest distance from the
         chromaticity of the ball's mean colour.  A ball is an object: on some side at least
         its outline is a change of surface, hence of chromaticity, whatever the light
         (scaling the light scales all three channels and leaves chromaticity alone).  A dim
         patch of a dim surface, cut out of it only because its surroundings fall below
         :attr:`PaperParams.min_value`, has the surroundings' own colour on every side
-        (about 0.02; the shared photos' balls 0.05..0.6, the simulator's ball in 30 %
+        (about 0.02; the shared photos' balls 0.05..0.77, the simulator's ball in 30 %
         light 0.38).  1 when no sector is in the image (nothing to compare with).
     texture : float
         Mean absolute 4-neighbour Laplacian of the brightness ``S = R + G + B`` over the
@@ -229,38 +231,53 @@ def _disk_detail(image: U8, cx: float, cy: float, r: float) -> tuple[float, floa
 
 #: Rim contrast of a circle whose ring has no sector in the image: no evidence against it.
 _NO_RING = 1.0
-#: Ring sectors of :func:`_rim_contrast` and the least fraction of a sector's pixels that
+#: Ring sectors of :func:`_rim_contrast` and the least fraction of a sector's samples that
 #: must be in the image and not over-exposed for its colour to count.
 _RIM_SECTORS = 8
 _RIM_LEAST_SEEN = 0.25
+#: The ring of :attr:`CircleCandidate.edge` (1.15 to 1.35 radii) is sampled on the circles
+#: through the middles of its two halves, about one sample per pixel of arc.
+_RIM_RADII = (1.2, 1.3)
+
+
+@functools.lru_cache(maxsize=512)
+def _rim_samples(
+    per_sector: int,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.intp]]:
+    """Offsets (x, y) per unit radius of the ring samples, ``per_sector`` per sector and circle,
+    and each sample's sector (read-only: shared by every call)."""
+    m = per_sector * _RIM_SECTORS
+    theta = (np.arange(m) + 0.5) * (2.0 * math.pi / m)
+    radii = np.array(_RIM_RADII)[:, None]
+    out = (
+        (radii * np.cos(theta)).ravel(),
+        (radii * np.sin(theta)).ravel(),
+        np.tile(np.arange(m, dtype=np.intp) // per_sector, len(_RIM_RADII)),
+    )
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def _rim_contrast(image: U8, cx: float, cy: float, r: float, ball_bgr: tuple[float, float, float]) -> float:
     """Largest chromaticity distance between the ball's mean colour and a ring sector's (see
     :class:`CircleCandidate`); ``image`` coordinates, the ring clipped to the image."""
     h, w = image.shape[:2]
-    ro, ri = 1.35 * r, 1.15 * r
-    x0, y0 = max(0, math.floor(cx - ro)), max(0, math.floor(cy - ro))
-    x1, y1 = min(w, math.ceil(cx + ro) + 1), min(h, math.ceil(cy + ro) + 1)
-    if x1 <= x0 or y1 <= y0:
-        return _NO_RING
-    dy, dx = np.mgrid[y0:y1, x0:x1].astype(np.float32)
-    dx -= np.float32(cx)
-    dy -= np.float32(cy)
-    d2 = dx * dx + dy * dy
-    window = image[y0:y1, x0:x1]
-    seen = (d2 > ri * ri) & (d2 <= ro * ro) & (window.max(axis=2) < CLIP_LEVEL)
-    sx, sy = dx[seen], dy[seen]
-    # Octant of each ring pixel from the signs of dx, dy and which is larger: no arctan.
-    idx = (sy < 0).astype(np.int64) * 4 + (sx < 0).astype(np.int64) * 2 + (np.abs(sx) < np.abs(sy))
-    px = window[seen].astype(np.float64)
+    per_sector = max(2, math.ceil(2.0 * math.pi * _RIM_RADII[-1] * r / _RIM_SECTORS))
+    ox, oy, sector = _rim_samples(per_sector)
+    xs = np.rint(cx + r * ox).astype(np.intp)
+    ys = np.rint(cy + r * oy).astype(np.intp)
+    keep = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    xs, ys, idx = xs[keep], ys[keep], sector[keep]
+    # One channel at a time: numpy gathers and compares 1-D arrays far faster than (N, 3) rows.
+    chans = [image[ys, xs, k] for k in range(3)]
+    seen = np.maximum(np.maximum(chans[0], chans[1]), chans[2]) < CLIP_LEVEL
+    idx = idx[seen]
     n = np.bincount(idx, minlength=_RIM_SECTORS)
-    # A whole ring has pi (1.35^2 - 1.15^2) r^2 pixels, an eighth of them per sector.
-    least = max(3.0, _RIM_LEAST_SEEN * math.pi * (ro * ro - ri * ri) / _RIM_SECTORS)
-    ok = n >= least
+    ok = n >= _RIM_LEAST_SEEN * len(_RIM_RADII) * per_sector
     if not ok.any():
         return _NO_RING
-    b, g, rr = (np.bincount(idx, weights=px[:, k], minlength=_RIM_SECTORS)[ok] for k in range(3))
+    b, g, rr = (np.bincount(idx, weights=c[seen], minlength=_RIM_SECTORS)[ok] for c in chans)
     total = b + g + rr + n[ok]  # + 1 per pixel, as for the ball's mean colour
     bb, bg, br = ball_bgr
     ball_total = bb + bg + br + 1.0
