@@ -63,6 +63,8 @@ from fuzzytrack.sim.families import ExperimentSpec
 
 __all__ = [
     "HISTORY_COLUMNS",
+    "MAX_TABLE_ERROR_PCT",
+    "REJECTED_OBJECTIVE",
     "CrispSpace",
     "FuzzySpace",
     "LinearSpace",
@@ -70,7 +72,10 @@ __all__ = [
     "ParamsFactory",
     "Space",
     "SystemFactory",
+    "TableCheck",
     "TuneResult",
+    "check_table",
+    "check_tables",
     "objective",
     "read_provenance",
     "tune",
@@ -82,6 +87,13 @@ Vector = npt.NDArray[np.float64]
 _VERTEX_KINDS = ("trimf", "trapmf")
 #: Minimum knot gap without grid alignment, as a fraction of the variable's range.
 MIN_GAP_FRACTION = 1.0 / 64.0
+#: codegen's bound on a table's max error, % of the output's range (``fuzzytrack codegen``).
+MAX_TABLE_ERROR_PCT = 1.0
+#: The objective of a candidate rejected for its table error, before its excess in %
+#: is added: above any objective a simulated candidate can have (with the default
+#: weights at most 1 + 0.5 + 0.5 + 2 + 0.05 * rate_tv, and rate_tv <= 4 per frame, two
+#: rates each changing by at most 2, i.e. <= 120/s at 30 frames/s: 10 in all).
+REJECTED_OBJECTIVE = 100.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,29 +263,93 @@ def _simple_antecedent(rule: Rule, names: tuple[str, str]) -> tuple[str, str] | 
     return p0.term, p1.term
 
 
+#: A table's node codes, row by row (hashable and picklable; :attr:`SystemFactory.nodes`).
+NodeRows = tuple[tuple[int, ...], ...]
+
+
 @dataclass(frozen=True)
 class SystemFactory:
-    """Builds the controller of a rule base given as ``.fis`` text (picklable; see :class:`FuzzySpace`)."""
+    """Builds the controller of a rule base given as ``.fis`` text (picklable; see :class:`FuzzySpace`).
+
+    ``nodes`` (output name to node codes), when given, are the tables already fitted on
+    ``grid`` by ``method`` (:func:`check_tables`): the controller uses them instead of
+    fitting again.
+    """
 
     text: str
     through: Literal["fuzzy", "fuzzy-fixed"] = "fuzzy-fixed"
     grid: str = "17x17"
     method: str = "minimax"
+    nodes: tuple[tuple[str, NodeRows], ...] | None = None
+
+    def system(self) -> FuzzySystem:
+        """The candidate's rule base."""
+        from fuzzy.io_fis import loads_fis
+
+        return loads_fis(self.text, file="<candidate>")
+
+    def tables(self) -> Any:
+        """The candidate's :class:`codegen.tables.TableSet` on ``grid`` (fitted unless ``nodes``)."""
+        from codegen.grid import parse_grid
+        from codegen.tables import TableSet, build_tables, quantisation_of
+
+        system = self.system()
+        grid = parse_grid(self.grid)
+        if self.nodes is None:
+            return build_tables(system, grid, method=self.method)  # type: ignore[arg-type]
+        nodes = {name: np.asarray(rows, dtype=np.int64) for name, rows in self.nodes}
+        return TableSet(quant=quantisation_of(system), grid=grid, nodes=nodes, method=self.method)
 
     def __call__(self) -> Controller:
         """Build the controller."""
-        from fuzzy.io_fis import loads_fis
-
-        system = loads_fis(self.text, file="<candidate>")
         if self.through == "fuzzy":
             from fuzzy.fuzzycontroller import FuzzyController
 
-            return FuzzyController(system)
+            return FuzzyController(self.system())
         from codegen.controller import FixedPointController
-        from codegen.grid import parse_grid
-        from codegen.tables import build_tables
 
-        return FixedPointController(build_tables(system, parse_grid(self.grid), method=self.method))  # type: ignore[arg-type]
+        return FixedPointController(self.tables())
+
+
+@dataclass(frozen=True)
+class TableCheck:
+    """A candidate's tables against codegen's error bound (:func:`check_tables`).
+
+    Attributes
+    ----------
+    max_error_pct : float
+        The worst output's max error on all 65,536 input codes, % of its range.
+    factory : SystemFactory
+        The candidate's factory with the fitted nodes, so the runs do not fit again.
+    """
+
+    max_error_pct: float
+    factory: SystemFactory
+
+
+def check_table(factory: SystemFactory) -> TableCheck:
+    """Fit a candidate's tables and measure their max error (``fuzzytrack codegen``'s report)."""
+    from codegen.grid import parse_grid
+    from codegen.report import error_report
+    from codegen.tables import build_tables, sample_rule_base
+
+    system = factory.system()
+    smp = sample_rule_base(system)
+    tables = build_tables(system, parse_grid(factory.grid), method=factory.method, sampled=smp)  # type: ignore[arg-type]
+    rep = error_report(tables, smp)
+    nodes = tuple(
+        (name, tuple(tuple(int(v) for v in row) for row in arr)) for name, arr in tables.nodes.items()
+    )
+    return TableCheck(rep.max_error_pct, replace(factory, nodes=nodes))
+
+
+def check_tables(factories: Sequence[SystemFactory], executor: Any) -> list[TableCheck]:
+    """:func:`check_table` of every candidate, in parallel on the experiment executor."""
+    out: list[TableCheck | None] = [None] * len(factories)
+    for i, res in executor.map_unordered(check_table, list(factories)):
+        out[i] = res
+    assert all(c is not None for c in out)
+    return out  # type: ignore[return-value]
 
 
 class FuzzySpace:
@@ -294,6 +370,10 @@ class FuzzySpace:
         Evaluate candidates as the PIC's tables (default) or in floating point.
     grid, method : str
         The codegen grid and fit of the tables.
+    max_table_error_pct : float or None
+        Candidates whose tables on ``grid`` have a larger max error (% of the output's
+        range, codegen's report) are rejected (module docstring, "Table error");
+        None tunes without the bound.
 
     Raises
     ------
@@ -314,8 +394,14 @@ class FuzzySpace:
         through: Literal["fuzzy", "fuzzy-fixed"] = "fuzzy-fixed",
         grid: str = "17x17",
         method: str = "minimax",
+        max_table_error_pct: float | None = MAX_TABLE_ERROR_PCT,
     ) -> None:
         from fuzzy.fuzzycontroller import INPUT_NAMES, OUTPUT_NAMES
+
+        if max_table_error_pct is not None and not (
+            math.isfinite(max_table_error_pct) and max_table_error_pct > 0
+        ):
+            raise ValueError(f"max table error must be a positive number of %, got {max_table_error_pct}")
 
         where = system.source or system.name
         if len(system.inputs) != 2:
@@ -340,6 +426,7 @@ class FuzzySpace:
         self.through = through
         self.grid = grid
         self.method = method
+        self.max_table_error_pct = max_table_error_pct
         self.groups: list[tuple[_Group, tuple[tuple[str, int], ...]]] = []
         for k, var in enumerate(system.inputs):
             knots = _knots("input", var)
@@ -504,6 +591,7 @@ class FuzzySpace:
             "through": self.through,
             "grid": self.grid,
             "fit": self.method,
+            "max_table_error_pct": self.max_table_error_pct,
             "parameters": self.size,
         }
 
@@ -655,6 +743,7 @@ HISTORY_COLUMNS: tuple[str, ...] = (
     "sigma",
     "validation",
     "best_validation",
+    "rejected",
     "wall_s",
 )
 
@@ -674,6 +763,10 @@ class TuneResult:
     stopped: str
     history: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0
+    #: Candidates rejected for their table error (not simulated).
+    rejected: int = 0
+    #: The chosen candidate's table max error on the space's grid, % (NaN: not a rule base).
+    table_error_pct: float = math.nan
 
 
 def _label(factory: Any, i: int) -> str:
@@ -749,8 +842,18 @@ def tune(
     Raises
     ------
     ValueError
-        ``budget`` below one generation plus the start, bad seeds or a spec without a
-        validation split.
+        ``budget`` below one generation plus the start, bad seeds, a spec without a
+        validation split, or a starting rule base whose own tables miss the space's
+        table-error bound.
+
+    Notes
+    -----
+    With a :class:`FuzzySpace` whose ``max_table_error_pct`` is set, every candidate's
+    tables are fitted first (:func:`check_tables`, one executor batch per generation); a
+    candidate above the bound is not simulated and scores :data:`REJECTED_OBJECTIVE`
+    plus its excess in %, so CMA-ES (which only ranks) places it behind every feasible
+    candidate and, among the rejected, prefers the smaller excess.  It still counts as
+    an evaluation of the budget.  The feasible ones run with the fitted tables.
     """
     import cma
     from tqdm import tqdm
@@ -774,10 +877,45 @@ def tune(
     common = {"executor": ex, "plant": plant, "dropout": dropout, "families": families, "weights": w}
     t0 = time.perf_counter()
     history: list[dict[str, Any]] = []
+    bound = space.max_table_error_pct if isinstance(space, FuzzySpace) else None
+    rejected = 0
+    errors: dict[bytes, float] = {}
+
+    def checked(xs: Sequence[Vector]) -> tuple[list[Any], list[float]]:
+        """The candidates' factories and table-error excess (0 when feasible or unbounded)."""
+        factories = [space.factory(x) for x in xs]
+        if bound is None:
+            return factories, [0.0] * len(xs)
+        checks = check_tables(factories, ex)  # type: ignore[arg-type]
+        for x, c in zip(xs, checks, strict=True):
+            errors[np.asarray(x, dtype=float).tobytes()] = c.max_error_pct
+        return [c.factory for c in checks], [max(0.0, c.max_error_pct - bound) for c in checks]
+
+    def scored(xs: Sequence[Vector]) -> tuple[list[Any], list[float]]:
+        nonlocal rejected
+        factories, excess = checked(xs)
+        ok = [i for i, e in enumerate(excess) if e == 0.0]
+        js = [REJECTED_OBJECTIVE + e for e in excess]
+        rejected += len(xs) - len(ok)
+        if ok:
+            got = _scores(spec, [factories[i] for i in ok], split="train", seeds=train_seeds, **common)
+            for i, j in zip(ok, got, strict=True):
+                js[i] = j
+        return factories, js
+
     try:
         with tqdm(total=budget, desc="tune", unit="eval", disable=not progress, leave=False) as bar:
-            (j0,) = _scores(spec, [space.factory(x0)], split="train", seeds=train_seeds, **common)
-            (v0,) = _scores(spec, [space.factory(x0)], split="validation", seeds=validation_seeds, **common)
+            (f0,), (e0,) = checked([x0])
+            if e0 > 0.0:
+                assert isinstance(space, FuzzySpace)
+                raise ValueError(
+                    f"{space.system.source or space.system.name}: the starting rule base's own "
+                    f"tables miss the table-error bound ({errors[x0.tobytes()]:.3f} % > {bound:g} % "
+                    f"on grid {space.grid}, fit {space.method}); tune on a finer grid "
+                    "(`fuzzytrack codegen RULES --max-error 1%` finds one) or without the bound"
+                )
+            (j0,) = _scores(spec, [f0], split="train", seeds=train_seeds, **common)
+            (v0,) = _scores(spec, [f0], split="validation", seeds=validation_seeds, **common)
             bar.update(1)
             evals = 1
             best_train, best_val, best_x, best_x_train = j0, v0, x0.copy(), j0
@@ -791,6 +929,7 @@ def tune(
                     "sigma": sigma0,
                     "validation": v0,
                     "best_validation": v0,
+                    "rejected": 0,
                     "wall_s": time.perf_counter() - t0,
                 }
             )
@@ -803,7 +942,8 @@ def tune(
                     stopped = "cma: " + ", ".join(es.stop())
                     break
                 xs = [np.asarray(x, dtype=float) for x in es.ask()]
-                js = _scores(spec, [space.factory(x) for x in xs], split="train", seeds=train_seeds, **common)
+                before = rejected
+                fs, js = scored(xs)
                 es.tell(xs, js)
                 gen += 1
                 evals += len(xs)
@@ -811,10 +951,9 @@ def tune(
                 k = int(np.argmin(js))
                 best_train = min(best_train, js[k])
                 v = math.nan
-                if gen % validate_every == 0:
-                    (v,) = _scores(
-                        spec, [space.factory(xs[k])], split="validation", seeds=validation_seeds, **common
-                    )
+                feasible = [j for j in js if j < REJECTED_OBJECTIVE]
+                if gen % validate_every == 0 and feasible:
+                    (v,) = _scores(spec, [fs[k]], split="validation", seeds=validation_seeds, **common)
                     if v < best_val - 1e-12:
                         best_val, best_x, best_x_train, stale = v, xs[k].copy(), js[k], 0
                     else:
@@ -824,11 +963,12 @@ def tune(
                         "generation": gen,
                         "evaluations": evals,
                         "best_train": best_train,
-                        "mean_train": float(np.mean(js)),
+                        "mean_train": float(np.mean(feasible)) if feasible else math.nan,
                         "generation_best_train": js[k],
                         "sigma": float(es.sigma),
                         "validation": v,
                         "best_validation": best_val,
+                        "rejected": rejected - before,
                         "wall_s": time.perf_counter() - t0,
                     }
                 )
@@ -851,6 +991,8 @@ def tune(
         stopped=stopped,
         history=history,
         wall_s=time.perf_counter() - t0,
+        rejected=rejected,
+        table_error_pct=errors.get(best_x.tobytes(), math.nan),
     )
 
 

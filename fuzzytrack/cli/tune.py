@@ -18,6 +18,18 @@ def _positive(text: str) -> int:
     return v
 
 
+def _bound(text: str) -> float | None:
+    if text == "none":
+        return None
+    try:
+        v = float(text.removesuffix("%"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a percentage or 'none', got {text!r}") from None
+    if not (v > 0 and v == v and v != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive percentage, got {text!r}")
+    return v
+
+
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg, unused-ignore]
     """Add the ``tune`` subcommand."""
     p = sub.add_parser(
@@ -70,6 +82,14 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     )
     p.add_argument("--grid", default="17x17", help="codegen grid of the tables")
     p.add_argument("--fit", choices=("minimax", "lsq", "sample"), default="minimax", help="codegen fit")
+    p.add_argument(
+        "--max-table-error",
+        type=_bound,
+        default=1.0,
+        metavar="PCT|none",
+        help="reject rule-base candidates whose --grid tables miss this max error, %% of range "
+        "(default 1, codegen's bound; 'none': no bound)",
+    )
     p.add_argument(
         "--executor", default="local", metavar="local|dask://HOST:PORT", help="where the simulations run"
     )
@@ -155,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
             through=args.through,
             grid=args.grid,
             method=args.fit,
+            max_table_error_pct=args.max_table_error,
         )
         space.factory(space.encode())()  # the starting point builds (tables fit) before any run
     weights = ObjectiveWeights()
@@ -195,6 +216,12 @@ def run(args: argparse.Namespace) -> int:
         "train objective": f"start {res.train_initial:.6f}, tuned {res.train_best:.6f}",
         "validation objective": f"start {res.validation_initial:.6f}, tuned {res.validation_best:.6f}",
     }
+    if isinstance(space, FuzzySpace) and space.max_table_error_pct is not None:
+        prov["table error"] = (
+            f"candidates whose {args.grid} {args.fit} tables exceed {space.max_table_error_pct:g} % max "
+            f"error were rejected unsimulated ({res.rejected} of {res.evaluations}); "
+            f"tuned tables {res.table_error_pct:.3f} %"
+        )
     out.mkdir(parents=True, exist_ok=True)
     wrote = []
     if isinstance(space, FuzzySpace):

@@ -142,6 +142,7 @@ def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(
             "tune", str(default_rules_path()), "--spec", str(_spec(tmp_path)), "--out", str(out),
             "--budget", "11", "--popsize", "5", "--train-seeds", "2", "--validation-seeds", "2",
             "--sigma0", "0.2", "--fit", "sample", "--workers", "1", "--quiet", "--symmetric",
+            "--max-table-error", "2%",
         ]
     )  # fmt: skip
     assert code == 0
@@ -158,6 +159,9 @@ def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(
     assert (out / "convergence.png").stat().st_size > 0
     report = json.loads((out / "codegen" / "report.json").read_text())
     assert report["rules"]["path"].endswith("tuned.fis") and report["grid"] == "17x17"
+    # The tuned tables meet the bound the run was given (the sample fit's start: 1.57 %).
+    assert max(o["max_error_pct"] for o in report["outputs"].values()) <= 2.0
+    assert "exceed 2 % max error were rejected" in prov["table error"]
     assert "max error" in capsys.readouterr().out
     # The tuned rule base is what a controller built from the file runs.
     from fuzzytrack.robot.controllers import make_controller
