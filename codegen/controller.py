@@ -5,6 +5,9 @@ model of the generated tables (:mod:`codegen.model`, bit-exact with ``fis_eval``
 ``firmware/generated/fuzzy_tables.c``) and dequantises the rates (``q / 127``).  With no
 ball the chip searches whatever the controller (``firmware/PROTOCOL.md``): the ``P``
 rates of :class:`fuzzy.CommandRates`, quantised like every rate on the wire.
+
+The linear baseline runs the same way (``linear-fixed``): :func:`linear_tables` fits its
+law (:class:`fuzzy.linear.LinearSurface`) into tables of the same grid and Q formats.
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ from codegen.source import default_rules_file
 from codegen.tables import RuleSource, TableSet, build_tables
 from fuzzy.controller import ControllerKind, decide_rates_array
 from fuzzy.decision import CommandRates, Decision, DecisionArray
+from fuzzy.linear import LinearGains
 
-__all__ = ["DEFAULT_GRID", "FixedPointController", "tables_for"]
+__all__ = ["DEFAULT_GRID", "FixedPointController", "linear_tables", "tables_for"]
 
 #: The grid of the committed firmware tables.
 DEFAULT_GRID = "17x17"
@@ -54,6 +58,24 @@ def tables_for(
     return _cached_tables(spec, RuleSource.of_file(spec).sha256, grid, method)
 
 
+@functools.lru_cache(maxsize=8)
+def linear_tables(
+    gains: LinearGains | None = None,
+    *,
+    grid: str = DEFAULT_GRID,
+    method: FitMethod = "minimax",
+    source: RuleSource | None = None,
+) -> TableSet:
+    """The tables of the linear law with ``gains`` (defaults when None), cached.
+
+    The same quantisation as the fuzzy tables (:data:`fuzzy.linear.INPUT_RANGES`), so the
+    firmware runs them unchanged; ``source`` names the parameter file in the banner.
+    """
+    from fuzzy.linear import LinearSurface
+
+    return build_tables(LinearSurface(gains or LinearGains()), parse_grid(grid), method=method, source=source)
+
+
 @dataclass(frozen=True)
 class FixedPointController:
     """The fuzzy controller in the PIC's fixed point; implements :class:`fuzzy.Controller`.
@@ -66,7 +88,7 @@ class FixedPointController:
     rates : CommandRates
         Rates of the search command ``P`` used when no ball is found.
     name : str
-        ``"fuzzy-fixed"``.
+        ``"fuzzy-fixed"`` (``"linear-fixed"`` for :func:`linear_tables`).
     """
 
     tables: TableSet

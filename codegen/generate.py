@@ -185,13 +185,16 @@ def generate(
     header_name: str = "fuzzy_tables.h",
     plot: bool = False,
     progress: bool = True,
+    system: RuleBase | None = None,
+    source: RuleSource | None = None,
 ) -> Generated:
     """Generate C tables and ``report.json`` for a rule file into ``out_dir``.
 
     Parameters
     ----------
     rules : path
-        A rule file ``fuzzy.load`` reads (``.fis``, ``.fcl``, ``.fll``) with two inputs.
+        A rule file ``fuzzy.load`` reads (``.fis``, ``.fcl``, ``.fll``) with two inputs;
+        with ``system``, the file ``system`` was made from (named in the banner).
     out_dir : path
     grid : Grid, optional
         The grid; 17x17 when none of ``grid``, ``max_error``, ``max_bytes`` is given.
@@ -205,11 +208,18 @@ def generate(
         See :func:`codegen.emit_c.emit_c`.
     plot : bool
         Also write ``error_heatmap.png``.
+    system : RuleBase, optional
+        The surface to tabulate instead of loading ``rules`` (e.g.
+        :class:`fuzzy.linear.LinearSurface` of a linear parameter file).
+    source : RuleSource, optional
+        The banner's provenance (default: ``rules`` and its sha256).
     """
     if sum(x is not None for x in (grid, max_error, max_bytes)) > 1:
         raise ValueError("give only one of a grid, a max error or a byte budget")
-    system = load_rules(rules)
-    source = RuleSource.of_file(rules)
+    if system is None:
+        system = load_rules(rules)
+    if source is None:
+        source = RuleSource.of_file(rules)
     try:
         smp = sample_rule_base(system)
     except ValueError as exc:

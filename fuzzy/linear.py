@@ -13,6 +13,11 @@ gains are the crisp rule's rates read as a linear law: a ball at the frame's edg
 at the crisp 0.4, the forward and back-off limits are crisp's ``F`` (0.7) and ``B``
 (0.5), and the target is the paper's 136 px box.  With no ball it searches like every
 controller (the ``P`` rates of :class:`fuzzy.CommandRates`).
+
+:class:`LinearSurface` is the same law as a two-input "rule base" of the shape codegen
+samples (inputs with ranges, outputs, a vectorised ``evaluate``), on the input ranges of
+the protocol's measurement codes: codegen fits it into lookup tables in the fuzzy
+tables' format, which the firmware runs unchanged (the ``linear-fixed`` controller).
 """
 
 from __future__ import annotations
@@ -26,10 +31,20 @@ import numpy.typing as npt
 from fuzzy.controller import ControllerKind, decide_rates_array
 from fuzzy.decision import CommandRates, Decision, DecisionArray
 
-__all__ = ["LinearController", "LinearGains"]
+__all__ = ["INPUT_RANGES", "LinearController", "LinearGains", "LinearSurface", "linear_rates"]
 
 #: Half the frame width (px): the ``x_offset_px`` of a ball at the frame's edge.
 _HALF_WIDTH_PX = 320.0
+
+#: The inputs' ranges of the default rule base, whose quantisation is the protocol's
+#: measurement codes (``firmware/PROTOCOL.md``: 2.5 px per x code, 1 px per box code up to
+#: 255), so the linear tables have the fuzzy tables' Q formats.
+INPUT_RANGES: tuple[tuple[str, tuple[float, float]], ...] = (
+    ("x_offset_px", (-320.0, 320.0)),
+    ("box_size_px", (0.0, 480.0)),
+)
+#: The outputs' range (rates, fractions of full speed).
+OUTPUT_RANGE = (-1.0, 1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +103,55 @@ class LinearGains:
         return {f.name: float(getattr(self, f.name)) for f in fields(self)}
 
 
+def linear_rates(
+    gains: LinearGains, x: npt.NDArray[np.float64], box: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``(left_rate, right_rate)`` of the law (module docstring) at broadcast inputs."""
+    g = gains
+    if not np.all(np.isfinite(x)) or not np.all(np.isfinite(box)):
+        raise ValueError("LinearController: x_offset_px and box_size_px must be finite")
+    turn = np.clip(g.k_turn * x / _HALF_WIDTH_PX, -g.turn_max, g.turn_max)
+    speed = np.clip(g.k_speed * (g.target_box_px - box) / g.target_box_px, -g.back_max, g.forward_max)
+    return np.clip(speed + turn, -1.0, 1.0), np.clip(speed - turn, -1.0, 1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class _Variable:
+    name: str
+    range: tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class LinearSurface:
+    """The linear law as a two-input surface for codegen (``codegen.source.RuleBase``).
+
+    Inputs ``x_offset_px`` and ``box_size_px`` on :data:`INPUT_RANGES`, outputs
+    ``left_rate`` and ``right_rate`` on [-1, 1].
+    """
+
+    gains: LinearGains = field(default_factory=LinearGains)
+    name: str = "linear"
+
+    @property
+    def inputs(self) -> tuple[_Variable, ...]:
+        """The two inputs with their ranges."""
+        return tuple(_Variable(n, r) for n, r in INPUT_RANGES)
+
+    @property
+    def outputs(self) -> tuple[_Variable, ...]:
+        """``left_rate`` and ``right_rate``."""
+        return (_Variable("left_rate", OUTPUT_RANGE), _Variable("right_rate", OUTPUT_RANGE))
+
+    def evaluate(self, **inputs: npt.ArrayLike) -> dict[str, npt.NDArray[np.float64]]:
+        """Both rates at broadcast inputs ``x_offset_px``, ``box_size_px``."""
+        names = [n for n, _ in INPUT_RANGES]
+        if sorted(inputs) != sorted(names):
+            raise ValueError(f"LinearSurface.evaluate needs inputs {names}, got {sorted(inputs)}")
+        x, box = np.broadcast_arrays(*(np.asarray(inputs[n], dtype=float) for n in names))
+        left, right = linear_rates(self.gains, x, box)
+        return {"left_rate": left, "right_rate": right}
+
+
 @dataclass(frozen=True, slots=True)
 class LinearController:
     """Saturated proportional steering and speed; implements :class:`fuzzy.Controller` (kind ``"rates"``).
@@ -109,12 +173,7 @@ class LinearController:
     def _rates(
         self, x: npt.NDArray[np.float64], box: npt.NDArray[np.float64]
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        g = self.gains
-        if not np.all(np.isfinite(x)) or not np.all(np.isfinite(box)):
-            raise ValueError("LinearController: x_offset_px and box_size_px must be finite")
-        turn = np.clip(g.k_turn * x / _HALF_WIDTH_PX, -g.turn_max, g.turn_max)
-        speed = np.clip(g.k_speed * (g.target_box_px - box) / g.target_box_px, -g.back_max, g.forward_max)
-        return np.clip(speed + turn, -1.0, 1.0), np.clip(speed - turn, -1.0, 1.0)
+        return linear_rates(self.gains, x, box)
 
     def decide(self, x_offset_px: float, box_size_px: float, found: bool) -> Decision:
         """Decide for one frame; see :class:`fuzzy.Controller`."""

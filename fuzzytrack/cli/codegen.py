@@ -23,7 +23,9 @@ def register(sub: Any) -> None:
         "rules",
         metavar="RULES",
         nargs="?",
-        help=f"{RULES_HELP}; default: the packaged rule base",
+        help=f"{RULES_HELP}; or a linear parameter file (.json, `fuzzytrack tune linear`'s tuned.json: "
+        "the linear controller's law as tables), or 'linear' (its default gains); "
+        "default: the packaged rule base",
     )
     size = p.add_mutually_exclusive_group()
     size.add_argument(
@@ -60,6 +62,23 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+def _linear_source(rules: str) -> tuple[Any, Any]:
+    """``(LinearSurface, RuleSource)`` for ``linear`` or a linear parameter file; ``(None, None)`` else."""
+    if rules != "linear" and not rules.endswith(".json"):
+        return None, None
+    import hashlib
+
+    from codegen.tables import RuleSource
+    from fuzzy.linear import LinearGains, LinearSurface
+    from fuzzytrack.robot.params import load_linear
+
+    if rules == "linear":
+        gains = LinearGains()
+        digest = hashlib.sha256(repr(sorted(gains.as_dict().items())).encode()).hexdigest()
+        return LinearSurface(gains), RuleSource("linear", digest)
+    return LinearSurface(load_linear(rules).gains), RuleSource.of_file(rules)
+
+
 def run(args: argparse.Namespace) -> int:
     """Handle ``fuzzytrack codegen``."""
     from codegen.generate import generate, parse_error_bound
@@ -71,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     grid = parse_grid(args.grid) if args.grid is not None else None
     bound = parse_error_bound(args.max_error) if args.max_error is not None else None
     rules = args.rules if args.rules is not None else default_rules_file()
+    system, source = _linear_source(str(rules))
     result = generate(
         rules,
         args.out,
@@ -80,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
         method=args.fit,
         prefix=args.prefix,
         plot=args.plot,
+        system=system,
+        source=source,
     )
     rep = result.report
     if args.json:

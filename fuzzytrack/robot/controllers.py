@@ -14,6 +14,8 @@ decide, compare, demo) and the benchmarks build controllers through
   ``tuned.json``; the shipped rates without one);
 * ``linear``: saturated proportional steering and speed (:class:`fuzzy.linear.LinearController`),
   gains from a parameter file (``fuzzytrack tune linear``'s ``tuned.json``; defaults without one);
+* ``linear-fixed``: the linear law as fixed-point tables (``codegen.controller.linear_tables``,
+  the fuzzy tables' grid and Q formats, so the firmware runs them), gains as for ``linear``;
 * ``fuzzy-skfuzzy``: the fuzzy controller evaluated by scikit-fuzzy's own ``compute()``
   (``FuzzyController(engine="skfuzzy")``; slow, a cross-check), what ``--engine skfuzzy``
   makes of ``fuzzy`` (:func:`with_engine`).
@@ -193,6 +195,16 @@ def _linear(rules: str | Path | None) -> Controller:
     return load_linear(rules)
 
 
+def _linear_fixed(rules: str | Path | None) -> Controller:
+    from codegen.controller import FixedPointController, linear_tables
+    from codegen.tables import RuleSource
+    from fuzzytrack.robot.params import load_linear
+
+    gains = load_linear(rules).gains
+    source = RuleSource.of_file(rules) if rules is not None else None
+    return FixedPointController(linear_tables(gains, source=source), name="linear-fixed")
+
+
 register_controller("crisp", _crisp, uses_rules=False, summary="the paper's crisp thresholds")
 register_controller(
     "fuzzy", _fuzzy, uses_rules=True, summary="the fuzzy inference system", packaged_rules=True
@@ -223,7 +235,13 @@ register_controller(
     uses_rules=True,
     summary="saturated proportional steering and speed (--rules: a tune linear tuned.json)",
 )
+register_controller(
+    "linear-fixed",
+    _linear_fixed,
+    uses_rules=True,
+    summary="the linear law as the PIC's fixed-point tables (--rules: a tune linear tuned.json)",
+)
 
 #: The built-in names (``--controller`` choices): ``("crisp", "fuzzy", "fuzzy-fixed",
-#: "fuzzy-skfuzzy", "crisp-tuned", "linear")``.
+#: "fuzzy-skfuzzy", "crisp-tuned", "linear", "linear-fixed")``.
 CONTROLLER_NAMES: tuple[str, ...] = controller_names()

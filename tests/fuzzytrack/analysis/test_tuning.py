@@ -14,14 +14,18 @@ from hypothesis import strategies as st
 from fuzzy.io import default_rules_path, load
 from fuzzy.io_fis import read_fis
 from fuzzytrack.analysis.tuning import (
+    REJECTED_OBJECTIVE,
     CrispSpace,
     FuzzySpace,
     LinearSpace,
     ObjectiveWeights,
+    check_table,
     objective,
     read_provenance,
+    tune,
 )
 from fuzzytrack.cli import main
+from fuzzytrack.sim.families import load_spec
 from tests.tolerances import FUZZY_EXACT_TOL
 
 SYSTEM = load(default_rules_path())
@@ -142,7 +146,7 @@ def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(
             "tune", str(default_rules_path()), "--spec", str(_spec(tmp_path)), "--out", str(out),
             "--budget", "11", "--popsize", "5", "--train-seeds", "2", "--validation-seeds", "2",
             "--sigma0", "0.2", "--fit", "sample", "--workers", "1", "--quiet", "--symmetric",
-            "--max-table-error", "2%",
+            "--max-table-error", "none",
         ]
     )  # fmt: skip
     assert code == 0
@@ -159,9 +163,7 @@ def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(
     assert (out / "convergence.png").stat().st_size > 0
     report = json.loads((out / "codegen" / "report.json").read_text())
     assert report["rules"]["path"].endswith("tuned.fis") and report["grid"] == "17x17"
-    # The tuned tables meet the bound the run was given (the sample fit's start: 1.57 %).
-    assert max(o["max_error_pct"] for o in report["outputs"].values()) <= 2.0
-    assert "exceed 2 % max error were rejected" in prov["table error"]
+    assert "table error" not in prov  # no bound given
     assert "max error" in capsys.readouterr().out
     # The tuned rule base is what a controller built from the file runs.
     from fuzzytrack.robot.controllers import make_controller
@@ -171,6 +173,52 @@ def test_tiny_tuning_run_improves_train_and_writes_a_loadable_fis(
     before = (out / "tuned.fis").read_bytes()
     assert main(["tune", "crisp", "--spec", str(_spec(tmp_path)), "--out", str(out), "--budget", "1"]) == 1
     assert (out / "tuned.fis").read_bytes() == before
+
+
+def test_table_check_is_codegens_report() -> None:
+    """check_table's max error is what `fuzzytrack codegen` reports (committed report.json, 17x17 minimax)."""
+    committed = json.loads((Path(__file__).parents[3] / "firmware" / "generated" / "report.json").read_text())
+    space = FuzzySpace(SYSTEM, symmetric=True, grid_aligned=True)
+    check = check_table(space.factory(space.encode()))
+    assert check.max_error_pct == max(o["max_error_pct"] for o in committed["outputs"].values())
+    # The fitted nodes travel with the factory: the controller built from it runs them unfitted.
+    assert check.factory.nodes is not None
+    np.testing.assert_array_equal(
+        check.factory.tables().nodes["left_rate"], check.factory().tables.nodes["left_rate"]
+    )  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(
+        check.factory.tables().nodes["left_rate"], space.factory(space.encode()).tables().nodes["left_rate"]
+    )
+
+
+@pytest.mark.slow
+def test_candidates_whose_tables_miss_the_bound_are_rejected(tmp_path: Path) -> None:
+    """With a bound, no candidate above it is simulated or chosen; without one, tuning leaves it."""
+    spec = load_spec(_spec(tmp_path))
+    common = {"budget": 11, "popsize": 5, "train_seeds": 2, "validation_seeds": 2, "sigma0": 0.2,
+              "executor": "local", "workers": 1, "progress": False}  # fmt: skip
+    # The sample fit's own tables of the shipped rule base: 1.57 % at 17x17.
+    free = tune(FuzzySpace(SYSTEM, symmetric=True, method="sample", max_table_error_pct=None), spec, **common)  # type: ignore[arg-type]
+    assert free.rejected == 0 and free.train_best < free.train_initial
+    unbounded_error = check_table(
+        FuzzySpace(SYSTEM, symmetric=True, method="sample").factory(free.x)
+    ).max_error_pct
+    assert unbounded_error > 2.0  # what tuning without the bound ships
+    bounded_space = FuzzySpace(SYSTEM, symmetric=True, method="sample", max_table_error_pct=2.0)
+    res = tune(bounded_space, spec, **common)  # type: ignore[arg-type]
+    assert res.rejected >= 1 and sum(int(h["rejected"]) for h in res.history) == res.rejected
+    assert res.table_error_pct <= 2.0
+    assert check_table(bounded_space.factory(res.x)).max_error_pct == res.table_error_pct
+    # A rejected generation ranks behind every feasible candidate (its scores >= REJECTED_OBJECTIVE).
+    assert all(
+        h["generation_best_train"] >= REJECTED_OBJECTIVE
+        for h in res.history
+        if h["rejected"] == common["popsize"]
+    )
+    # A start whose own tables miss the bound is a one-line error naming the file.
+    with pytest.raises(ValueError, match=r"ball_follow\.fis: the starting rule base's own tables miss") as e:
+        tune(FuzzySpace(SYSTEM, symmetric=True, method="sample"), spec, **common)  # type: ignore[arg-type]
+    assert "\n" not in str(e.value)
 
 
 def test_tiny_linear_run_writes_parameters_the_registry_loads(tmp_path: Path) -> None:

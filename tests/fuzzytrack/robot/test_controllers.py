@@ -26,7 +26,15 @@ from fuzzytrack.robot.controllers import (
 
 def test_builtin_names_and_classes() -> None:
     """crisp, fuzzy, fuzzy-fixed (codegen), fuzzy-skfuzzy and the baselines come from the one registry."""
-    assert CONTROLLER_NAMES == ("crisp", "fuzzy", "fuzzy-fixed", "fuzzy-skfuzzy", "crisp-tuned", "linear")
+    assert CONTROLLER_NAMES == (
+        "crisp",
+        "fuzzy",
+        "fuzzy-fixed",
+        "fuzzy-skfuzzy",
+        "crisp-tuned",
+        "linear",
+        "linear-fixed",
+    )
     classes = {
         "crisp": CrispController,
         "fuzzy": FuzzyController,
@@ -34,6 +42,7 @@ def test_builtin_names_and_classes() -> None:
         "fuzzy-skfuzzy": FuzzyController,
         "crisp-tuned": CrispController,
         "linear": LinearController,
+        "linear-fixed": FixedPointController,
     }
     for name in CONTROLLER_NAMES:
         ctl = make_controller(name)
@@ -44,7 +53,7 @@ def test_unknown_name_lists_every_registered_one() -> None:
     with pytest.raises(
         ValueError,
         match="unknown controller 'pid'; expected one of crisp, fuzzy, fuzzy-fixed, fuzzy-skfuzzy, "
-        "crisp-tuned, linear",
+        "crisp-tuned, linear, linear-fixed",
     ):
         make_controller("pid")
 
