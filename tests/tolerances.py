@@ -126,3 +126,17 @@ GPSIM_LOOP_FRAME_STEPS = 1
 # static_off_centre cut to 3 s; they wander, not drift: the hex starts each ramp one 2 ms
 # ramp tick later, see README "Firmware in the loop").
 GPSIM_LOOP_TOTAL_STEPS = 8
+
+#: The rate-limited describing function is closed-form per piece: against the relay,
+#: dead-zone relay and fully rate-limited closed forms it agrees to rounding.
+DF_CLOSED_FORM_TOL = 1e-9
+
+#: Against a brute-force time-domain rate limiter (20,000 samples per period, the last of
+#: 30 periods): the sampled switching instants are off by up to half a sample.
+DF_TIME_DOMAIN_TOL = 2e-3
+
+#: A 0.25 px staircase standing in for python-control's saturation: the steps' own error.
+DF_STAIRCASE_TOL = 2e-3
+
+#: Issue 15's target: the predicted limit-cycle amplitude within 25 % of the simulated one.
+DF_AMPLITUDE_TARGET = 0.25
