@@ -63,10 +63,10 @@ class CSources:
     source: str
 
 
-def _times_const(var: str, n: int) -> str:
-    """``var * n`` as shift-adds (SDCC's pic14 multiply is a slow library call)."""
+def _times_const(var: str, n: int, ctype: str = "uint16_t") -> str:
+    """``var * n`` as shift-adds in ``ctype`` (SDCC's pic14 multiply is a slow library call)."""
     terms = [
-        f"((uint16_t){var} << {b})" if b else f"(uint16_t){var}" for b in range(n.bit_length()) if n >> b & 1
+        f"({ctype})({var} << {b})" if b else f"({ctype}){var}" for b in range(n.bit_length()) if n >> b & 1
     ]
     terms.reverse()
     return " + ".join(terms) if terms else "0u"
@@ -246,14 +246,16 @@ _RAM_HW = (
     ("volatile uint16_t", "lo", 12),
     ("volatile uint8_t", "hi", 14),
 )
+#: The same holds for SDCC's pic14 cell in assembly: it reads ka and kb (which the C writes
+#: twice, once per output, with no C read in between) and writes w (read by the C).
 _RAM_SA = (
-    ("uint16_t", "ka", 2),
-    ("uint16_t", "kb", 4),
+    ("volatile uint16_t", "ka", 2),
+    ("volatile uint16_t", "kb", 4),
     ("uint16_t", "acc", 6),
     ("uint16_t", "r0", 8),
     ("uint16_t", "d", 10),
     ("uint8_t", "f", 12),
-    ("uint8_t", "w", 13),
+    ("volatile uint8_t", "w", 13),
 )
 _RAM_BYTES = 15
 
@@ -335,7 +337,128 @@ def _cell_sa_c(prefix: str, table: str) -> list[str]:
     ]
 
 
-def _row_hw_c(prefix: str, table: str, k: str, r: str) -> list[str]:
+#: SDCC's pic14 port: the cell in inline assembly (the shift-add C above for other pic14 compilers).
+_PIC14_ASM = "defined(__SDCC_pic14)"
+
+
+def _rd_p14_c(prefix: str, k: str) -> list[str]:
+    """pic14 (SDCC): the table read through ``k``, which holds the node's program address.
+
+    A ``const`` table is a run of ``RETLW`` words; this helper jumps to the one at ``k``
+    (``PCLATH:PCL``), whose ``RETLW`` returns to the caller with the node in W. SDCC's own
+    read goes through ``__gptrget1`` (a generic pointer's tag test, the address passed in
+    ``STK00``/``STK01``) after 16-bit address arithmetic through temporaries.  One call
+    level, the same as ``__gptrget1``.  The caller has selected ``k``'s bank.
+    """
+    p = prefix
+    return [
+        f"/* W = the node at program address {p}_{k} (a RETLW of the table: jump there, it returns). */",
+        f"static void {p}_rd_{k}(void) __naked",
+        "{",
+        "    __asm",
+        f"        MOVF    _{p}_{k} + 1, W",
+        "        MOVWF   PCLATH",
+        f"        MOVF    _{p}_{k}, W",
+        "        MOVWF   PCL",
+        "    __endasm;",
+        "}",
+        "",
+    ]
+
+
+def _horner_p14(prefix: str, acc: str, f: str, d: str, label: str) -> list[str]:
+    """pic14 assembly: ``acc = 16 acc + f d`` (mod 2^16) over the 4 bits of ``f`` (Horner, MSB
+    first): per bit a 16-bit shift and, when the bit is set, a 16-bit add (11 cycles at most)."""
+    p = prefix
+    out: list[str] = []
+    for bit in range(FRAC_BITS - 1, -1, -1):
+        skip = f"{label}_{bit}"
+        out += [
+            "        BCF     STATUS, 0",
+            f"        RLF     _{p}_{acc}, F",
+            f"        RLF     _{p}_{acc} + 1, F",
+            f"        BTFSS   _{p}_{f}, {bit}",
+            f"        GOTO    {skip}",
+            f"        MOVF    _{p}_{d}, W",
+            f"        ADDWF   _{p}_{acc}, F",
+            "        BTFSC   STATUS, 0",
+            f"        INCF    _{p}_{acc} + 1, F",
+            f"        MOVF    _{p}_{d} + 1, W",
+            f"        ADDWF   _{p}_{acc} + 1, F",
+            f"{skip}:",
+        ]
+    return out
+
+
+def _row_p14(prefix: str, table: str, k: str, acc: str, label: str) -> list[str]:
+    """pic14 assembly: ``acc = 16 w + f1 (w' - w)`` for ``w = table[k]``, ``w'`` the next node."""
+    p = prefix
+    return [
+        f"        MOVLW   LOW(_{table})",
+        f"        ADDWF   _{p}_{k}, F",
+        f"        MOVLW   HIGH(_{table})",
+        "        BTFSC   STATUS, 0",
+        "        ADDLW   1",
+        f"        ADDWF   _{p}_{k} + 1, F",
+        f"        PAGESEL _{p}_rd_{k}",
+        f"        CALL    _{p}_rd_{k}",
+        "        PAGESEL $",
+        f"        MOVWF   _{p}_w",
+        f"        MOVWF   _{p}_{acc}",
+        f"        CLRF    _{p}_{acc} + 1",
+        f"        INCF    _{p}_{k}, F",
+        "        BTFSC   STATUS, 2",
+        f"        INCF    _{p}_{k} + 1, F",
+        f"        PAGESEL _{p}_rd_{k}",
+        f"        CALL    _{p}_rd_{k}",
+        "        PAGESEL $",
+        f"        MOVWF   _{p}_d",
+        f"        MOVF    _{p}_w, W",
+        f"        SUBWF   _{p}_d, F",
+        f"        CLRF    _{p}_d + 1",
+        "        BTFSS   STATUS, 0",
+        f"        DECF    _{p}_d + 1, F",
+        *_horner_p14(p, acc, "f1", "d", label),
+    ]
+
+
+def _cell_p14_c(prefix: str, table: str, label: str) -> list[str]:
+    """pic14 (SDCC): one output in assembly, rows ``ka`` -> r0 and ``kb`` -> acc, then the column
+    ``acc = 16 r0 + f0 (acc - r0)`` and ``w = (acc + 128) >> 8``; the arithmetic of the C form.
+
+    All the state is in one bank (one ``BANKSEL``); each table read leaves ``PCLATH`` at the
+    table's page, so ``PAGESEL $`` follows it before the next ``GOTO``.
+    """
+    p = prefix
+    return [
+        "    __asm",
+        f"        BANKSEL _{p}_ka",
+        *_row_p14(p, table, "ka", "r0", f"{label}a"),
+        *_row_p14(p, table, "kb", "acc", f"{label}b"),
+        f"        MOVF    _{p}_r0, W",
+        f"        SUBWF   _{p}_acc, W",
+        f"        MOVWF   _{p}_d",
+        f"        MOVF    _{p}_r0 + 1, W",
+        "        BTFSS   STATUS, 0",
+        f"        INCF    _{p}_r0 + 1, W",
+        f"        SUBWF   _{p}_acc + 1, W",
+        f"        MOVWF   _{p}_d + 1",
+        f"        MOVF    _{p}_r0, W",
+        f"        MOVWF   _{p}_acc",
+        f"        MOVF    _{p}_r0 + 1, W",
+        f"        MOVWF   _{p}_acc + 1",
+        *_horner_p14(p, "acc", "f0", "d", f"{label}c"),
+        "        MOVLW   0x80",
+        f"        ADDWF   _{p}_acc, F",
+        "        BTFSC   STATUS, 0",
+        f"        INCF    _{p}_acc + 1, F",
+        f"        MOVF    _{p}_acc + 1, W",
+        f"        MOVWF   _{p}_w",
+        "    __endasm;",
+    ]
+
+
+def _row_hw_c(prefix: str, table: str, k: str, r: str, step: int | None = None) -> list[str]:
     """``r = g1 * table[k] + f1 * table[k + 1]`` (the model's r0/r1), on SDCC's pic16 in assembly.
 
     SDCC loads the 21-bit table pointer for every indexed read and moves every product
@@ -346,17 +469,31 @@ def _row_hw_c(prefix: str, table: str, k: str, r: str) -> list[str]:
     and ``r <= 16 * 254``, so the C form has no overflow either.
     """
     p = prefix
+    if step is None:
+        load = [
+            f"        MOVLW   LOW(_{table})",
+            f"        BANKSEL _{p}_{k}",
+            f"        ADDWF   _{p}_{k}, W, B",
+            "        MOVWF   0xFF6, A",
+            f"        MOVLW   HIGH(_{table})",
+            f"        ADDWFC  _{p}_{k} + 1, W, B",
+            "        MOVWF   0xFF7, A",
+            "        CLRF    0xFF8, A",
+        ]
+    else:
+        # The table pointer is 2 past the previous row's first node: move it on by the rows'
+        # distance (kb - ka, a constant of the grid) minus 2, modulo 2^16.
+        off = (step - 2) & 0xFFFF
+        load = [
+            f"        MOVLW   0x{off & 0xFF:02X}",
+            "        ADDWF   0xFF6, F, A",
+            f"        MOVLW   0x{off >> 8:02X}",
+            "        ADDWFC  0xFF7, F, A",
+        ]
     return [
         "#if defined(__SDCC_pic16)",
         "    __asm",
-        f"        MOVLW   LOW(_{table})",
-        f"        BANKSEL _{p}_{k}",
-        f"        ADDWF   _{p}_{k}, W, B",
-        "        MOVWF   0xFF6, A",
-        f"        MOVLW   HIGH(_{table})",
-        f"        ADDWFC  _{p}_{k} + 1, W, B",
-        "        MOVWF   0xFF7, A",
-        "        CLRF    0xFF8, A",
+        *load,
         "        TBLRD*+",
         "        MOVF    0xFF5, W, A",
         f"        BANKSEL _{p}_g1",
@@ -381,12 +518,16 @@ def _row_hw_c(prefix: str, table: str, k: str, r: str) -> list[str]:
     ]
 
 
-def _cell_hw_c(prefix: str, table: str, out_idx: int) -> list[str]:
-    """PIC18: one output from ``table`` at ``ka``/``kb`` with 8x8 -> 16 bit products (MULWF)."""
+def _cell_hw_c(prefix: str, table: str, out_idx: int, step: int) -> list[str]:
+    """PIC18: one output from ``table`` at ``ka``/``kb`` with 8x8 -> 16 bit products (MULWF).
+
+    ``step`` is ``kb - ka`` (the grid's row distance, negative for a mirrored output): on SDCC's
+    pic16 the second row's pointer is the first's moved on, not loaded from ``kb``.
+    """
     p = prefix
     return [
         *_row_hw_c(p, table, "ka", "ra"),
-        *_row_hw_c(p, table, "kb", "rb"),
+        *_row_hw_c(p, table, "kb", "rb", step),
         "    /* acc = g0 r0 + f0 r1 = 256 hi + lo with hi = g0 r0h + f0 r1h <= 240 (high bytes",
         "     * <= 15) and lo = g0 r0l + f0 r1l <= 4080, so (acc + 128) >> 8 = hi + ((lo + 128) >> 8) */",
         "#if defined(__SDCC_pic16)",
@@ -566,10 +707,11 @@ def emit_c(
     hw = _hw_condition(prefix)
     c += ram(_RAM_COMMON)
     c += [f"#if {hw}", *ram(_RAM_HW), "#else", *ram(_RAM_SA), "#endif", ""]
-    c += [f"#if !({hw})", *_mul4_c(prefix)]
+    c += [f"#if !({hw}) && !{_PIC14_ASM}", *_mul4_c(prefix)]
     for qo in stored:
         c += _pair_sa_c(prefix, tname[qo.name])
     c += [*_col_sa_c(prefix), "#endif", ""]
+    c += [f"#if !({hw}) && {_PIC14_ASM}", *_rd_p14_c(prefix, "ka"), *_rd_p14_c(prefix, "kb"), "#endif", ""]
     c += [
         f"{sig_q}",
         "{",
@@ -579,6 +721,8 @@ def emit_c(
         "    uint8_t i1;",
         "    uint16_t k;",
     ]
+    if (n0 - 2) * n1 <= 0xFF:
+        c.append("    uint8_t a;")
     if any(a.uniform_shift is None for a in grid.axes):
         c += ["    uint8_t e;", "    uint8_t w;"]
     for qi, u in zip(q.inputs, ("u0", "u1"), strict=True):
@@ -593,17 +737,28 @@ def emit_c(
     c = [
         ln.replace("    f0 = ", f"    {prefix}_f0 = ").replace("    f1 = ", f"    {prefix}_f1 = ") for ln in c
     ]
-    c.append(f"    k = (uint16_t)({_times_const('i0', n1)} + (uint16_t)i1); /* i0 * {n1} + i1 */")
+    # The first node of the cell's row, i0 * n1 with i0 <= n0 - 2: in one byte when it fits
+    # (17x17: 15 * 17 = 255), which saves the compilers' 16-bit shifts and adds.
+    row_in_byte = (n0 - 2) * n1 <= 0xFF
+    if row_in_byte:
+        c.append(f"    a = (uint8_t)({_times_const('i0', n1, 'uint8_t')}); /* i0 * {n1} */")
+        c.append("    k = (uint16_t)((uint16_t)a + i1);")
+    else:
+        c.append(f"    k = (uint16_t)({_times_const('i0', n1)} + (uint16_t)i1); /* i0 * {n1} + i1 */")
     c += [
         f"#if {hw}",
         f"    {prefix}_g0 = (uint8_t)(16u - {prefix}_f0);",
         f"    {prefix}_g1 = (uint8_t)(16u - {prefix}_f1);",
-        "#else",
-        "    /* the fractions into the top nibble, where fis_mul4 reads them */",
+        f"#elif !{_PIC14_ASM}",
+        f"    /* the fractions into the top nibble, where {prefix}_mul4 reads them */",
         *[f"    {prefix}_f{a} += {prefix}_f{a};" for a in (0, 1) for _ in range(4)],
         "#endif",
     ]
-    mirrored_k = f"(uint16_t)((uint16_t)({(n0 - 1) * n1}u + (uint16_t)i1 + (uint16_t)i1) - k)"
+    # (n0 - 1 - i0) * n1 + i1, the mirrored row's first node
+    if row_in_byte:
+        mirrored_k = f"(uint16_t)((uint16_t)({(n0 - 1) * n1}u + (uint16_t)i1) - a)"
+    else:
+        mirrored_k = f"(uint16_t)((uint16_t)({(n0 - 1) * n1}u + (uint16_t)i1 + (uint16_t)i1) - k)"
     for qo in q.outputs:
         src = mirrors.get(qo.name)
         t = tname[src] if src else tname[qo.name]
@@ -613,17 +768,27 @@ def emit_c(
                 f"    /* {comment_text(qo.name)}: rows {n0 - 1} - i0 (weight 16 - f0) and {n0 - 2} - i0 "
                 f"(weight f0) of {t} */",
                 f"    {prefix}_ka = {mirrored_k};",
+                "#if !defined(__SDCC_pic16)",
                 f"    {prefix}_kb = (uint16_t)({prefix}_ka - {n1}u);",
+                "#endif",
             ]
+            step = -n1
         else:
             c += [
                 f"    /* {comment_text(qo.name)}: rows i0 (weight 16 - f0) and i0 + 1 (weight f0) */",
                 f"    {prefix}_ka = k;",
+                "#if !defined(__SDCC_pic16)",
                 f"    {prefix}_kb = (uint16_t)(k + {n1}u);",
+                "#endif",
             ]
-        c += [f"#if {hw}", *_cell_hw_c(prefix, t, out_index[qo.name]), "#else"]
+            step = n1
+        c += [f"#if {hw}", *_cell_hw_c(prefix, t, out_index[qo.name], step)]
+        c += [f"#elif {_PIC14_ASM}", *_cell_p14_c(prefix, t, f"{prefix}_o{out_index[qo.name]}")]
         c += [
+            "#else",
             *_cell_sa_c(prefix, t),
+            "#endif",
+            f"#if !({hw})",
             f"    {out} = (int8_t)((int16_t){prefix}_w - {NODE_BIAS});",
             "#endif",
         ]

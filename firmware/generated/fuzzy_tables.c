@@ -66,16 +66,16 @@ FIS_RAM_AT(10) static volatile uint16_t fis_rb;
 FIS_RAM_AT(12) static volatile uint16_t fis_lo;
 FIS_RAM_AT(14) static volatile uint8_t fis_hi;
 #else
-FIS_RAM_AT(2) static uint16_t fis_ka;
-FIS_RAM_AT(4) static uint16_t fis_kb;
+FIS_RAM_AT(2) static volatile uint16_t fis_ka;
+FIS_RAM_AT(4) static volatile uint16_t fis_kb;
 FIS_RAM_AT(6) static uint16_t fis_acc;
 FIS_RAM_AT(8) static uint16_t fis_r0;
 FIS_RAM_AT(10) static uint16_t fis_d;
 FIS_RAM_AT(12) static uint8_t fis_f;
-FIS_RAM_AT(13) static uint8_t fis_w;
+FIS_RAM_AT(13) static volatile uint8_t fis_w;
 #endif
 
-#if !(defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18))
+#if !(defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18)) && !defined(__SDCC_pic14)
 /* acc = 16 * acc + f * d modulo 2^16 for the 4-bit fraction in the top nibble of f:
  * Horner over its bits, MSB first, each test one compare. Shifts and adds only (the
  * pic14 has no multiplier); every statement works on one variable in place, the form
@@ -128,6 +128,31 @@ static void fis_col(void)
 
 #endif
 
+#if !(defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18)) && defined(__SDCC_pic14)
+/* W = the node at program address fis_ka (a RETLW of the table: jump there, it returns). */
+static void fis_rd_ka(void) __naked
+{
+    __asm
+        MOVF    _fis_ka + 1, W
+        MOVWF   PCLATH
+        MOVF    _fis_ka, W
+        MOVWF   PCL
+    __endasm;
+}
+
+/* W = the node at program address fis_kb (a RETLW of the table: jump there, it returns). */
+static void fis_rd_kb(void) __naked
+{
+    __asm
+        MOVF    _fis_kb + 1, W
+        MOVWF   PCLATH
+        MOVF    _fis_kb, W
+        MOVWF   PCL
+    __endasm;
+}
+
+#endif
+
 void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
 {
     uint8_t u0;
@@ -135,17 +160,19 @@ void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
     uint8_t i0;
     uint8_t i1;
     uint16_t k;
+    uint8_t a;
     u0 = (uint8_t)((uint8_t)x_offset_q ^ 0x80u); /* x_offset_q + 128 */
     u1 = box_size_q;
     i0 = (uint8_t)(u0 >> 4);
     fis_f0 = (uint8_t)(u0 & 15u);
     i1 = (uint8_t)(u1 >> 4);
     fis_f1 = (uint8_t)(u1 & 15u);
-    k = (uint16_t)(((uint16_t)i0 << 4) + (uint16_t)i0 + (uint16_t)i1); /* i0 * 17 + i1 */
+    a = (uint8_t)((uint8_t)(i0 << 4) + (uint8_t)i0); /* i0 * 17 */
+    k = (uint16_t)((uint16_t)a + i1);
 #if defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18)
     fis_g0 = (uint8_t)(16u - fis_f0);
     fis_g1 = (uint8_t)(16u - fis_f1);
-#else
+#elif !defined(__SDCC_pic14)
     /* the fractions into the top nibble, where fis_mul4 reads them */
     fis_f0 += fis_f0;
     fis_f0 += fis_f0;
@@ -158,7 +185,9 @@ void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
 #endif
     /* left_rate: rows i0 (weight 16 - f0) and i0 + 1 (weight f0) */
     fis_ka = k;
+#if !defined(__SDCC_pic16)
     fis_kb = (uint16_t)(k + 17u);
+#endif
 #if defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18)
 #if defined(__SDCC_pic16)
     __asm
@@ -193,14 +222,10 @@ void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
 #endif
 #if defined(__SDCC_pic16)
     __asm
-        MOVLW   LOW(_fis_left_rate_nodes)
-        BANKSEL _fis_kb
-        ADDWF   _fis_kb, W, B
-        MOVWF   0xFF6, A
-        MOVLW   HIGH(_fis_left_rate_nodes)
-        ADDWFC  _fis_kb + 1, W, B
-        MOVWF   0xFF7, A
-        CLRF    0xFF8, A
+        MOVLW   0x0F
+        ADDWF   0xFF6, F, A
+        MOVLW   0x00
+        ADDWFC  0xFF7, F, A
         TBLRD*+
         MOVF    0xFF5, W, A
         BANKSEL _fis_g1
@@ -273,17 +298,235 @@ void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
     fis_hi += (uint8_t)(fis_lo >> 8);
     fis_out_q[0] = (int8_t)((int16_t)fis_hi - 127);
 #endif
+#elif defined(__SDCC_pic14)
+    __asm
+        BANKSEL _fis_ka
+        MOVLW   LOW(_fis_left_rate_nodes)
+        ADDWF   _fis_ka, F
+        MOVLW   HIGH(_fis_left_rate_nodes)
+        BTFSC   STATUS, 0
+        ADDLW   1
+        ADDWF   _fis_ka + 1, F
+        PAGESEL _fis_rd_ka
+        CALL    _fis_rd_ka
+        PAGESEL $
+        MOVWF   _fis_w
+        MOVWF   _fis_r0
+        CLRF    _fis_r0 + 1
+        INCF    _fis_ka, F
+        BTFSC   STATUS, 2
+        INCF    _fis_ka + 1, F
+        PAGESEL _fis_rd_ka
+        CALL    _fis_rd_ka
+        PAGESEL $
+        MOVWF   _fis_d
+        MOVF    _fis_w, W
+        SUBWF   _fis_d, F
+        CLRF    _fis_d + 1
+        BTFSS   STATUS, 0
+        DECF    _fis_d + 1, F
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 3
+        GOTO    fis_o0a_3
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o0a_3:
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 2
+        GOTO    fis_o0a_2
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o0a_2:
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 1
+        GOTO    fis_o0a_1
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o0a_1:
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 0
+        GOTO    fis_o0a_0
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o0a_0:
+        MOVLW   LOW(_fis_left_rate_nodes)
+        ADDWF   _fis_kb, F
+        MOVLW   HIGH(_fis_left_rate_nodes)
+        BTFSC   STATUS, 0
+        ADDLW   1
+        ADDWF   _fis_kb + 1, F
+        PAGESEL _fis_rd_kb
+        CALL    _fis_rd_kb
+        PAGESEL $
+        MOVWF   _fis_w
+        MOVWF   _fis_acc
+        CLRF    _fis_acc + 1
+        INCF    _fis_kb, F
+        BTFSC   STATUS, 2
+        INCF    _fis_kb + 1, F
+        PAGESEL _fis_rd_kb
+        CALL    _fis_rd_kb
+        PAGESEL $
+        MOVWF   _fis_d
+        MOVF    _fis_w, W
+        SUBWF   _fis_d, F
+        CLRF    _fis_d + 1
+        BTFSS   STATUS, 0
+        DECF    _fis_d + 1, F
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 3
+        GOTO    fis_o0b_3
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0b_3:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 2
+        GOTO    fis_o0b_2
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0b_2:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 1
+        GOTO    fis_o0b_1
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0b_1:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 0
+        GOTO    fis_o0b_0
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0b_0:
+        MOVF    _fis_r0, W
+        SUBWF   _fis_acc, W
+        MOVWF   _fis_d
+        MOVF    _fis_r0 + 1, W
+        BTFSS   STATUS, 0
+        INCF    _fis_r0 + 1, W
+        SUBWF   _fis_acc + 1, W
+        MOVWF   _fis_d + 1
+        MOVF    _fis_r0, W
+        MOVWF   _fis_acc
+        MOVF    _fis_r0 + 1, W
+        MOVWF   _fis_acc + 1
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 3
+        GOTO    fis_o0c_3
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0c_3:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 2
+        GOTO    fis_o0c_2
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0c_2:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 1
+        GOTO    fis_o0c_1
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0c_1:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 0
+        GOTO    fis_o0c_0
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o0c_0:
+        MOVLW   0x80
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_acc + 1, W
+        MOVWF   _fis_w
+    __endasm;
 #else
     fis_row_left_rate();
     fis_r0 = fis_acc;
     fis_ka = fis_kb;
     fis_row_left_rate();
     fis_col();
+#endif
+#if !(defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18))
     fis_out_q[0] = (int8_t)((int16_t)fis_w - 127);
 #endif
     /* right_rate: rows 16 - i0 (weight 16 - f0) and 15 - i0 (weight f0) of fis_left_rate_nodes */
-    fis_ka = (uint16_t)((uint16_t)(272u + (uint16_t)i1 + (uint16_t)i1) - k);
+    fis_ka = (uint16_t)((uint16_t)(272u + (uint16_t)i1) - a);
+#if !defined(__SDCC_pic16)
     fis_kb = (uint16_t)(fis_ka - 17u);
+#endif
 #if defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18)
 #if defined(__SDCC_pic16)
     __asm
@@ -318,14 +561,10 @@ void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
 #endif
 #if defined(__SDCC_pic16)
     __asm
-        MOVLW   LOW(_fis_left_rate_nodes)
-        BANKSEL _fis_kb
-        ADDWF   _fis_kb, W, B
-        MOVWF   0xFF6, A
-        MOVLW   HIGH(_fis_left_rate_nodes)
-        ADDWFC  _fis_kb + 1, W, B
-        MOVWF   0xFF7, A
-        CLRF    0xFF8, A
+        MOVLW   0xED
+        ADDWF   0xFF6, F, A
+        MOVLW   0xFF
+        ADDWFC  0xFF7, F, A
         TBLRD*+
         MOVF    0xFF5, W, A
         BANKSEL _fis_g1
@@ -398,12 +637,228 @@ void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
     fis_hi += (uint8_t)(fis_lo >> 8);
     fis_out_q[1] = (int8_t)((int16_t)fis_hi - 127);
 #endif
+#elif defined(__SDCC_pic14)
+    __asm
+        BANKSEL _fis_ka
+        MOVLW   LOW(_fis_left_rate_nodes)
+        ADDWF   _fis_ka, F
+        MOVLW   HIGH(_fis_left_rate_nodes)
+        BTFSC   STATUS, 0
+        ADDLW   1
+        ADDWF   _fis_ka + 1, F
+        PAGESEL _fis_rd_ka
+        CALL    _fis_rd_ka
+        PAGESEL $
+        MOVWF   _fis_w
+        MOVWF   _fis_r0
+        CLRF    _fis_r0 + 1
+        INCF    _fis_ka, F
+        BTFSC   STATUS, 2
+        INCF    _fis_ka + 1, F
+        PAGESEL _fis_rd_ka
+        CALL    _fis_rd_ka
+        PAGESEL $
+        MOVWF   _fis_d
+        MOVF    _fis_w, W
+        SUBWF   _fis_d, F
+        CLRF    _fis_d + 1
+        BTFSS   STATUS, 0
+        DECF    _fis_d + 1, F
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 3
+        GOTO    fis_o1a_3
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o1a_3:
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 2
+        GOTO    fis_o1a_2
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o1a_2:
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 1
+        GOTO    fis_o1a_1
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o1a_1:
+        BCF     STATUS, 0
+        RLF     _fis_r0, F
+        RLF     _fis_r0 + 1, F
+        BTFSS   _fis_f1, 0
+        GOTO    fis_o1a_0
+        MOVF    _fis_d, W
+        ADDWF   _fis_r0, F
+        BTFSC   STATUS, 0
+        INCF    _fis_r0 + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_r0 + 1, F
+fis_o1a_0:
+        MOVLW   LOW(_fis_left_rate_nodes)
+        ADDWF   _fis_kb, F
+        MOVLW   HIGH(_fis_left_rate_nodes)
+        BTFSC   STATUS, 0
+        ADDLW   1
+        ADDWF   _fis_kb + 1, F
+        PAGESEL _fis_rd_kb
+        CALL    _fis_rd_kb
+        PAGESEL $
+        MOVWF   _fis_w
+        MOVWF   _fis_acc
+        CLRF    _fis_acc + 1
+        INCF    _fis_kb, F
+        BTFSC   STATUS, 2
+        INCF    _fis_kb + 1, F
+        PAGESEL _fis_rd_kb
+        CALL    _fis_rd_kb
+        PAGESEL $
+        MOVWF   _fis_d
+        MOVF    _fis_w, W
+        SUBWF   _fis_d, F
+        CLRF    _fis_d + 1
+        BTFSS   STATUS, 0
+        DECF    _fis_d + 1, F
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 3
+        GOTO    fis_o1b_3
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1b_3:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 2
+        GOTO    fis_o1b_2
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1b_2:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 1
+        GOTO    fis_o1b_1
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1b_1:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f1, 0
+        GOTO    fis_o1b_0
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1b_0:
+        MOVF    _fis_r0, W
+        SUBWF   _fis_acc, W
+        MOVWF   _fis_d
+        MOVF    _fis_r0 + 1, W
+        BTFSS   STATUS, 0
+        INCF    _fis_r0 + 1, W
+        SUBWF   _fis_acc + 1, W
+        MOVWF   _fis_d + 1
+        MOVF    _fis_r0, W
+        MOVWF   _fis_acc
+        MOVF    _fis_r0 + 1, W
+        MOVWF   _fis_acc + 1
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 3
+        GOTO    fis_o1c_3
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1c_3:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 2
+        GOTO    fis_o1c_2
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1c_2:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 1
+        GOTO    fis_o1c_1
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1c_1:
+        BCF     STATUS, 0
+        RLF     _fis_acc, F
+        RLF     _fis_acc + 1, F
+        BTFSS   _fis_f0, 0
+        GOTO    fis_o1c_0
+        MOVF    _fis_d, W
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_d + 1, W
+        ADDWF   _fis_acc + 1, F
+fis_o1c_0:
+        MOVLW   0x80
+        ADDWF   _fis_acc, F
+        BTFSC   STATUS, 0
+        INCF    _fis_acc + 1, F
+        MOVF    _fis_acc + 1, W
+        MOVWF   _fis_w
+    __endasm;
 #else
     fis_row_left_rate();
     fis_r0 = fis_acc;
     fis_ka = fis_kb;
     fis_row_left_rate();
     fis_col();
+#endif
+#if !(defined(FIS_USE_HW_MULTIPLY) || defined(__SDCC_pic16) || defined(_PIC18))
     fis_out_q[1] = (int8_t)((int16_t)fis_w - 127);
 #endif
 }

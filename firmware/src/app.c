@@ -47,19 +47,7 @@ void app_init(void)
 
 void app_tick(void)
 {
-    STEPPER_TICK();
-    if (step_ramp_div == 0u) {
-        /* Ramp tick (every 2 ms): reload, then the slow time base. */
-        step_ramp_div = STEP_RAMP_TICKS;
-        if (app_frame_age != 0xFFu) {
-            app_frame_age++;
-        }
-        if (app_rx_idle != 0xFFu) {
-            app_rx_idle++;
-        }
-        WATCHDOG_RAMP_TICK();
-        STEPPER_OE_RAMP_TICK();
-    }
+    APP_TICK();
 }
 
 /* One reply byte: into the reply's CRC (proto_crc) and out. */
@@ -86,8 +74,9 @@ static void app_send(uint8_t b)
  * The controller runs and the reply goes out as soon as the byte completing
  * a legacy command or frame is fed, here, not in a separate function: on the
  * PIC16F877A the deepest call chain is then
- *   main -> app_rx_byte -> ctl_measurement -> fis_eval -> (2 levels in the
- *   generated code) = 5, + interrupt -> app_tick = 2,
+ *   main -> app_rx_byte -> ctl_measurement -> fis_eval_q -> (its table
+ *   read, 1 level in the generated code) = 4, + the interrupt (which
+ *   expands app_tick's body, APP_TICK()) = 1: 5 levels,
  * within the 8-level hardware stack (firmware/README.md, "Stack budget"; the
  * build measures it, `fuzzytrack firmware build` stack_levels).
  *

@@ -11,7 +11,8 @@
  *   app_poll()     main loop, as often as possible: abandons a frame that
  *                  timed out even when no further byte arrives, and drives
  *                  LED 1 from the watchdog;
- *   app_tick()     timer interrupt at APP_TICK_HZ.
+ *   app_tick()     timer interrupt at APP_TICK_HZ (the PIC's interrupt expands
+ *                  its body, APP_TICK(), in place).
  * (The controller runs inside app_rx_byte rather than app_poll to save one
  * level of the PIC16F877A's 8-level hardware stack; see app.c.)
  */
@@ -34,5 +35,28 @@ void app_poll(void);
  * store in program order. */
 FW_AT(FW_RAM_APP_FRAME_AGE) extern volatile uint8_t app_frame_age;
 FW_AT(FW_RAM_APP_RX_IDLE) extern volatile uint8_t app_rx_idle;
+
+/* The work of one tick, app_tick()'s body, as a macro so that the PIC's
+ * interrupt expands it in place (hal_pic.c): no call, so on the pic14 no
+ * hardware stack level and no call/return, and on the pic16 none of the
+ * context SDCC saves around a call from an interrupt (the function's frame
+ * pointer, PROD, PCLATH/U): the interrupt's path is its own code only. Needs
+ * stepper.h and watchdog.h (which define the macros it expands). */
+#define APP_TICK() \
+    do { \
+        STEPPER_TICK(); \
+        if (step_ramp_div == 0u) { \
+            /* Ramp tick (every 2 ms): reload, then the slow time base. */ \
+            step_ramp_div = STEP_RAMP_TICKS; \
+            if (app_frame_age != 0xFFu) { \
+                app_frame_age++; \
+            } \
+            if (app_rx_idle != 0xFFu) { \
+                app_rx_idle++; \
+            } \
+            WATCHDOG_RAMP_TICK(); \
+            STEPPER_OE_RAMP_TICK(); \
+        } \
+    } while (0)
 
 #endif /* FUZZYTRACK_APP_H */

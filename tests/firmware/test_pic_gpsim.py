@@ -794,6 +794,13 @@ def test_bench_counts_cycles(target: str, pic_toolchain: Path) -> None:
     assert r.fuzzy_frame_with_ticks > r.fuzzy_frame.max  # a frame spans > 1 tick on both parts
     if r.fuzzy_update_cycles > 5_000_000 // _config()["APP_TICK_HZ"]:
         assert r.fuzzy_control_with_ticks > r.fuzzy_update_cycles  # at least one tick inside
+    # The budgets (firmware/README.md, Resources): the update itself on both parts; on the
+    # 16F877A also with the tick interrupt at full rate (bound over the worst app_tick), which
+    # the PIC18 misses (its figures and the reason are in the README).
+    assert r.within_budget, (r.fuzzy_update_cycles, r.budget_cycles)
+    if target == "16f877a":
+        assert r.fuzzy_update_with_ticks_cycles <= r.budget_cycles
+        assert r.fuzzy_control_with_ticks <= r.budget_cycles
 
 
 # ---------------------------------------------------------------------------
@@ -838,14 +845,16 @@ def test_build_reports_and_limits_the_stack_depth(
     from fuzzytrack.cli import main
 
     res = build("16f877a")
-    assert res.stack is not None and res.stack_levels == 7
+    # main -> app_rx_byte -> ctl_measurement -> fis_eval_q -> its table read (4 calls) + the
+    # interrupt (1: app_tick's body is expanded in the ISR) = 5 (firmware/README.md).
+    assert res.stack is not None and res.stack_levels == 5
     assert res.stack.main_chain[:3] == ("_main", "_app_rx_byte", "_ctl_measurement")
     assert res.stack.isr_chain[0] == "_pic_isr"
     # The test's own walk of the assembly agrees.
     calls, _ = _asm_graph(res.hex_path.parent / "obj")
     assert (len(_chain(calls, "_main")) - 1) + len(_chain(calls, "_pic_isr")) == res.stack_levels
-    monkeypatch.setitem(pic_build.STACK_LIMIT, "16f877a", 6)
-    with pytest.raises(pic_build.BuildError, match=r"stack depth 7 levels > 6 allowed .*_fis_mul4"):
+    monkeypatch.setitem(pic_build.STACK_LIMIT, "16f877a", 4)
+    with pytest.raises(pic_build.BuildError, match=r"stack depth 5 levels > 4 allowed .*_fis_rd_k[ab]"):
         build("16f877a")
     monkeypatch.undo()
     assert main(["firmware", "build", "--target", "16f877a", "--json"]) == 0

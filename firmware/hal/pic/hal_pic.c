@@ -2,12 +2,14 @@
  * hal_pic.c - hal.h on the PIC16F877A / PIC18F4550 board (pin map in
  * pic_board.h): STEP/DIR outputs to two UCN5804B drivers, two LEDs, UART
  * 9600 8N1 with interrupt-driven RX and TX rings, Timer2 tick interrupt that
- * calls app_tick().
+ * runs app_tick()'s body (APP_TICK(), expanded in place: no call).
  */
 #include "pic_board.h"
 
 #include "app.h"
 #include "hal.h"
+#include "stepper.h"  /* APP_TICK() expands STEPPER_TICK() ... */
+#include "watchdog.h" /* ... and WATCHDOG_RAMP_TICK() */
 
 #include "pic_tick.h" /* needs APP_TICK_HZ from app.h */
 
@@ -80,7 +82,7 @@ FW_AT(PIC_RAM_PORTB_SHADOW) uint8_t pic_portb_shadow;
  * functions receive their second and further argument bytes. So no code
  * reachable from the interrupt may use them, or an interrupt landing while
  * the main line passes arguments (e.g. to fis_eval) would corrupt them. With
- * the pin macros of pic_pins.h, app_tick() calls nothing; the gpsim tests
+ * the pin macros of pic_pins.h, the tick's code (APP_TICK()) calls nothing; the gpsim tests
  * (tests/firmware/test_pic_gpsim.py) check in the generated assembly that no
  * STKnn is touched on the interrupt path, that no function with static
  * scratch is shared by both contexts, and the 8-level hardware stack. */
@@ -381,7 +383,7 @@ void __interrupt() pic_isr(void)
 
     if (PIR1bits.TMR2IF) {
         PIR1bits.TMR2IF = 0;
-        app_tick();
+        APP_TICK(); /* app_tick()'s body, in place (app.h) */
     }
 
     if (PIE1bits.TXIE && PIR1bits.TXIF) {
