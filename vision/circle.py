@@ -267,18 +267,30 @@ def _rim_contrast(image: U8, cx: float, cy: float, r: float, ball_bgr: tuple[flo
     ox, oy, sector = _rim_samples(per_sector)
     xs = np.rint(cx + r * ox).astype(np.intp)
     ys = np.rint(cy + r * oy).astype(np.intp)
-    keep = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-    xs, ys, idx = xs[keep], ys[keep], sector[keep]
-    # One channel at a time: numpy gathers and compares 1-D arrays far faster than (N, 3) rows.
-    chans = [image[ys, xs, k] for k in range(3)]
-    seen = np.maximum(np.maximum(chans[0], chans[1]), chans[2]) < CLIP_LEVEL
-    idx = idx[seen]
-    n = np.bincount(idx, minlength=_RIM_SECTORS)
-    ok = n >= _RIM_LEAST_SEEN * len(_RIM_RADII) * per_sector
-    if not ok.any():
-        return _NO_RING
-    b, g, rr = (np.bincount(idx, weights=c[seen], minlength=_RIM_SECTORS)[ok] for c in chans)
-    total = b + g + rr + n[ok]  # + 1 per pixel, as for the ball's mean colour
+    ro = _RIM_RADII[-1] * r
+    px = None
+    if cx - ro >= 0.5 and cy - ro >= 0.5 and cx + ro < w - 0.5 and cy + ro < h - 0.5:
+        px = image[ys, xs]  # every sample in the image: the common case, without masks
+        if int(px.max()) >= CLIP_LEVEL:
+            px = None
+    if px is not None:
+        # Samples come sector by sector on each circle: (circles, sectors, per sector, BGR).
+        sums = px.reshape(len(_RIM_RADII), _RIM_SECTORS, per_sector, 3).sum(axis=(0, 2), dtype=np.float64)
+        b, g, rr = sums[:, 0], sums[:, 1], sums[:, 2]
+        n = np.full(_RIM_SECTORS, float(len(_RIM_RADII) * per_sector))
+    else:
+        keep = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+        xs, ys, idx = xs[keep], ys[keep], sector[keep]
+        chans = [image[ys, xs, k] for k in range(3)]
+        seen = np.maximum(np.maximum(chans[0], chans[1]), chans[2]) < CLIP_LEVEL
+        idx = idx[seen]
+        counts = np.bincount(idx, minlength=_RIM_SECTORS)
+        ok = counts >= _RIM_LEAST_SEEN * len(_RIM_RADII) * per_sector
+        if not ok.any():
+            return _NO_RING
+        b, g, rr = (np.bincount(idx, weights=c[seen], minlength=_RIM_SECTORS)[ok] for c in chans)
+        n = counts[ok]
+    total = b + g + rr + n  # + 1 per pixel, as for the ball's mean colour
     bb, bg, br = ball_bgr
     ball_total = bb + bg + br + 1.0
     d_gr = (g - rr) / total - (bg - br) / ball_total
