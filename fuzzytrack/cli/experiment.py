@@ -1,4 +1,4 @@
-"""``fuzzytrack experiment run|report|fit-dropout``: scenario-family experiments with statistics."""
+"""``fuzzytrack experiment run|compare|report|fit-dropout``: scenario-family experiments with statistics."""
 
 from __future__ import annotations
 
@@ -89,6 +89,70 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg,
     )
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=run)
+    c = acts.add_parser(
+        "compare",
+        help="controllers against each other and the paper's crisp, paired, on every plant and dropout",
+        description=(
+            "Run the controllers (and the paper's crisp) on one split, by default the held-out test "
+            "split, on every plant variant (ramp, no-ramp) and every dropout model of the spec (iid, "
+            "burst), paired over the same (family, seed) runs; write runs.csv, summary.csv, "
+            "comparison.csv (per metric and cell: who is better by how much, bootstrap CI of the mean "
+            "paired difference, McNemar/Wilcoxon p, Holm-adjusted across the table), report.md, "
+            "report.html and forest.png.  Resumes from DIR/chunks."
+        ),
+    )
+    c.add_argument("spec", metavar="SPEC", help="experiment spec file, or 'default'")
+    c.add_argument("--out", metavar="DIR", required=True, help="output folder (resumes what is there)")
+    c.add_argument(
+        "--controller",
+        metavar="NAME",
+        action="append",
+        default=[],
+        required=True,
+        help="controller, [LABEL=]NAME[@FILE]; repeatable (crisp, the paper's, is added when missing)",
+    )
+    c.add_argument(
+        "--reference",
+        metavar="LABEL",
+        help="compare each controller against this one only (default: all pairs)",
+    )
+    c.add_argument(
+        "--split",
+        choices=("train", "validation", "test"),
+        default="test",
+        help="seed split (default: %(default)s)",
+    )
+    c.add_argument(
+        "--seeds", type=int, metavar="N", help="first N seeds of the split per family (default: all)"
+    )
+    c.add_argument("--rules", metavar="FILE", help="rule file for the fuzzy controllers without @FILE")
+    c.add_argument(
+        "--family", metavar="NAME", action="append", default=[], help="only this family; repeatable"
+    )
+    c.add_argument(
+        "--plant",
+        metavar="VARIANT",
+        action="append",
+        default=[],
+        help="plant variant; repeatable (default: ramp and no-ramp)",
+    )
+    c.add_argument(
+        "--dropout",
+        metavar="MODEL",
+        action="append",
+        default=[],
+        help="dropout model; repeatable (default: every model of the spec)",
+    )
+    c.add_argument(
+        "--executor",
+        default="local",
+        metavar="local|dask://HOST:PORT",
+        help="where to run (default: %(default)s)",
+    )
+    c.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: all cores)")
+    c.add_argument("--batch", type=int, default=None, metavar="N", help="runs simulated together per chunk")
+    c.add_argument("--quiet", action="store_true", help="no progress bars")
+    c.set_defaults(func=run)
     rep = acts.add_parser("report", help="rebuild summary.csv, paired.csv and the report from DIR/runs.csv")
     rep.add_argument("dir", metavar="DIR")
     rep.set_defaults(func=run)
@@ -212,6 +276,88 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    import sys
+    import time
+
+    from fuzzytrack.analysis.compare_controllers import build_compare_report, run_compare
+    from fuzzytrack.analysis.experiments import DEFAULT_BATCH, controllers_from_names
+    from fuzzytrack.sim.families import load_spec
+
+    if args.seeds is not None and args.seeds <= 0:
+        raise ValueError(f"--seeds must be > 0, got {args.seeds}")
+    if args.batch is not None and args.batch <= 0:
+        raise ValueError(f"--batch must be > 0, got {args.batch}")
+    spec = load_spec(None if args.spec == "default" else args.spec)
+    for name in args.family:
+        spec.family(name)
+    names = list(args.controller)
+    controllers = controllers_from_names(names, rules=args.rules)
+    if "crisp" not in controllers:  # the paper's crisp is always in the comparison
+        names = ["crisp", *names]
+        controllers = {"crisp": controllers_from_names(["crisp"])["crisp"], **controllers}
+    elif controllers["crisp"].name != "crisp":
+        raise ValueError("label 'crisp' is the paper's crisp controller; give the other one another label")
+    if len(controllers) < 2:
+        raise ValueError("compare needs a controller besides crisp (--controller NAME)")
+    if args.reference is not None and args.reference not in controllers:
+        raise ValueError(
+            f"--reference {args.reference!r} is not one of the controllers ({', '.join(controllers)})"
+        )
+    for label, factory in controllers.items():
+        try:
+            factory()
+        except (ImportError, OSError) as exc:
+            raise ValueError(f"controller {label!r} is not available: {exc}") from None
+    t0 = time.perf_counter()
+    res = run_compare(
+        spec,
+        controllers=controllers,
+        split=args.split,
+        seeds=args.seeds,
+        plants=args.plant or None,
+        dropouts=args.dropout or None,
+        families=args.family or None,
+        executor=args.executor,
+        workers=args.workers,
+        batch=args.batch or DEFAULT_BATCH,
+        out_dir=args.out,
+        progress=not args.quiet,
+    )
+    meta = {
+        "spec": spec.path,
+        "split": args.split,
+        "seeds per family": args.seeds if args.seeds is not None else "all",
+        "families": ", ".join(args.family) if args.family else "all",
+        "controllers": [f"{k}={f.name}" + (f"@{f.rules}" if f.rules else "") for k, f in controllers.items()],
+        "cells (plant, dropout)": [f"{p}, {d}" for p, d in res.cells],
+        "dropout models": {d: str(spec.dropouts[d]) for d in dict.fromkeys(d for _, d in res.cells)},
+        "pairs": f"each against {args.reference}"
+        if args.reference
+        else "every later controller - every earlier one",
+        "executor": args.executor,
+        "runs": len(res.rows),
+    }
+    durations = {f.name: f.duration_s for f in spec.families}
+    rep = build_compare_report(
+        res.rows,
+        args.out,
+        controllers=list(controllers),
+        durations_s=durations,
+        reference=args.reference,
+        meta=meta,
+    )
+    print(
+        f"{len(res.rows)} runs in {len(res.cells)} cells "
+        f"({res.reused_chunks} of {res.chunks} chunks reused), "
+        f"{res.simulated_s:.0f} simulated s in {res.wall_s:.1f} s wall; "
+        f"{len(rep.table)} comparisons, report in {time.perf_counter() - t0:.1f} s total",
+        file=sys.stderr,
+    )
+    print(rep.markdown)
+    return 0
+
+
 def _wire_faults(args: argparse.Namespace) -> FaultOverrides | None:
     """The ``--wire-*`` / ``--link-cut`` options as FaultOverrides, None when none is given."""
     from fuzzytrack.sim.faults import FaultOverrides
@@ -285,6 +431,8 @@ def run(args: argparse.Namespace) -> int:
         return _run(args)
     if args.action == "fit-dropout":
         return _fit(args)
+    if args.action == "compare":
+        return _compare(args)
     from fuzzytrack.analysis.experiment_report import write_experiment_report
 
     rep = write_experiment_report(args.dir)
