@@ -107,9 +107,17 @@ class ControllerFactory:
         return FixedPointController.from_rules(self.rules)
 
     def fingerprint(self) -> str:
-        """Name plus the sha256 of the rule file's bytes (the rows depend on both)."""
+        """Name plus the sha256 of the rule file's bytes (the rows depend on both).
+
+        Without a rule file, the packaged file the controller is built from (the default
+        rule base, or the packaged tuned parameters of ``crisp-tuned`` and ``linear``) is
+        hashed, so that chunks kept from before a packaged default changed are not reused.
+        """
         if self.rules is None:
-            return self.name
+            packaged = _packaged_file(self.name)
+            if packaged is None:
+                return self.name
+            return f"{self.name}:packaged:{hashlib.sha256(packaged.read_bytes()).hexdigest()}"
         path = Path(self.rules)
         if not path.is_file() and ":" in self.rules:  # a Python spec, FILE.py:NAME
             path = Path(self.rules.rsplit(":", 1)[0])
@@ -118,6 +126,21 @@ class ControllerFactory:
         except OSError as exc:
             raise ValueError(f"{self.rules}: cannot read rule file ({exc.strerror})") from None
         return f"{self.name}:{self.rules}:{digest}"
+
+
+def _packaged_file(name: str) -> Path | None:
+    """The packaged file controller ``name`` is built from without a rule file, None when none."""
+    from fuzzy.io import default_rules_path
+    from fuzzytrack.robot.controllers import controller_spec
+    from fuzzytrack.robot.params import PACKAGED_PARAMS, packaged_params_path
+
+    if name in PACKAGED_PARAMS:
+        return packaged_params_path(name)
+    try:
+        spec = controller_spec(name)
+    except ValueError:
+        return default_rules_path() if name == "fuzzy-fixed" else None
+    return default_rules_path() if spec.packaged_rules else None
 
 
 def _chosen(spec: ExperimentSpec, families: Sequence[str] | None) -> list[Family]:

@@ -11,9 +11,10 @@ decide, compare, demo) and the benchmarks build controllers through
   (:class:`codegen.controller.FixedPointController`);
 * ``crisp-tuned``: the paper's crisp thresholds with tuned letter rates, from a parameter
   file (:mod:`fuzzytrack.robot.params`; ``--rules FILE``, e.g. ``fuzzytrack tune crisp``'s
-  ``tuned.json``; the shipped rates without one);
+  ``tuned.json``; without one the packaged ``fuzzy/data/crisp_tuned.json``);
 * ``linear``: saturated proportional steering and speed (:class:`fuzzy.linear.LinearController`),
-  gains from a parameter file (``fuzzytrack tune linear``'s ``tuned.json``; defaults without one);
+  gains from a parameter file (``fuzzytrack tune linear``'s ``tuned.json``; without one the
+  packaged tuned gains, ``fuzzy/data/linear_tuned.json``);
 * ``linear-fixed``: the linear law as fixed-point tables (``codegen.controller.linear_tables``,
   the fuzzy tables' grid and Q formats, so the firmware runs them), gains as for ``linear``;
 * ``fuzzy-skfuzzy``: the fuzzy controller evaluated by scikit-fuzzy's own ``compute()``
@@ -198,10 +199,11 @@ def _linear(rules: str | Path | None) -> Controller:
 def _linear_fixed(rules: str | Path | None) -> Controller:
     from codegen.controller import FixedPointController, linear_tables
     from codegen.tables import RuleSource
-    from fuzzytrack.robot.params import load_linear
+    from fuzzytrack.robot.params import load_linear, packaged_params_path
 
-    gains = load_linear(rules).gains
-    source = RuleSource.of_file(rules) if rules is not None else None
+    path = rules if rules is not None else packaged_params_path("linear-fixed")
+    gains = load_linear(path).gains
+    source = RuleSource.of_file(path)
     return FixedPointController(linear_tables(gains, source=source), name="linear-fixed")
 
 

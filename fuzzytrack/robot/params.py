@@ -16,6 +16,13 @@ what ``--rules FILE`` gives those controllers in ``demo``, ``experiment`` and ``
 defaults); ``rates`` are letters of :class:`fuzzy.CommandRates` (missing letters keep
 the shipped rates; the crisp thresholds are always the paper's).  ``provenance`` is free
 text for people (objective, spec, seeds, optimiser, scores) and is not read.
+
+Without a file the controllers take the packaged tuned parameters
+(:func:`packaged_params_path`): ``fuzzy/data/crisp_tuned.json`` and
+``fuzzy/data/linear_tuned.json``, from ``fuzzytrack tune crisp|linear --spec default
+--budget 200 --popsize 8 --seed 1`` (their ``provenance`` records the run), so that
+``crisp-tuned`` and ``linear`` name the tuned rivals everywhere.  The untuned starting
+points stay :class:`fuzzy.linear.LinearGains` defaults and :class:`fuzzy.CommandRates`.
 """
 
 from __future__ import annotations
@@ -29,7 +36,32 @@ from fuzzy.crisp import CrispController
 from fuzzy.decision import CommandRates
 from fuzzy.linear import LinearController, LinearGains
 
-__all__ = ["dumps_params", "load_crisp_tuned", "load_linear", "read_params"]
+__all__ = [
+    "PACKAGED_PARAMS",
+    "dumps_params",
+    "load_crisp_tuned",
+    "load_linear",
+    "packaged_params_path",
+    "read_params",
+]
+
+#: The packaged parameter file of each controller that reads one (under ``fuzzy/data``).
+PACKAGED_PARAMS: dict[str, str] = {
+    "crisp-tuned": "crisp_tuned.json",
+    "linear": "linear_tuned.json",
+    "linear-fixed": "linear_tuned.json",
+}
+
+
+def packaged_params_path(controller: str) -> Path:
+    """The packaged tuned parameter file of ``controller`` (a key of :data:`PACKAGED_PARAMS`)."""
+    import fuzzy
+
+    try:
+        name = PACKAGED_PARAMS[controller]
+    except KeyError:
+        raise ValueError(f"no packaged parameters for controller {controller!r}") from None
+    return Path(fuzzy.__file__).resolve().parent / "data" / name
 
 
 def read_params(path: str | Path, controller: str) -> dict[str, Any]:
@@ -59,9 +91,9 @@ def read_params(path: str | Path, controller: str) -> dict[str, Any]:
 
 
 def load_linear(path: str | Path | None) -> LinearController:
-    """The ``linear`` controller with the gains of a parameter file (defaults when None)."""
+    """The ``linear`` controller with the gains of a parameter file (the packaged tuned ones when None)."""
     if path is None:
-        return LinearController()
+        path = packaged_params_path("linear")
     data = read_params(path, "linear")
     gains = data.get("gains", {})
     if not isinstance(gains, dict):
@@ -70,9 +102,9 @@ def load_linear(path: str | Path | None) -> LinearController:
 
 
 def load_crisp_tuned(path: str | Path | None) -> CrispController:
-    """The paper's crisp thresholds with the letter rates of a parameter file (shipped rates when None)."""
+    """The paper's crisp thresholds with a parameter file's letter rates (packaged tuned ones if None)."""
     if path is None:
-        return CrispController(name="crisp-tuned")
+        path = packaged_params_path("crisp-tuned")
     data = read_params(path, "crisp-tuned")
     rates = data.get("rates", {})
     if not isinstance(rates, dict):

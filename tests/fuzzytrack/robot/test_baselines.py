@@ -148,8 +148,13 @@ def test_tuned_letter_rates_go_on_the_wire_as_rates(
     args = ["track", "--source", str(frames), "--port", "none", "--controller", "crisp-tuned"]
     assert main([*args, "--rules", str(p), "--log", str(log)]) == 0
     assert read_runlog(log).header.mode == "rates"
-    # The shipped rates are the chip's own: command frames as for crisp.
-    assert main([*args, "--log", str(tmp_path / "shipped.jsonl")]) == 0
+    # The packaged tuned rates (no --rules) are not the chip's either: rate frames.
+    assert main([*args, "--log", str(tmp_path / "packaged.jsonl")]) == 0
+    assert read_runlog(tmp_path / "packaged.jsonl").header.mode == "rates"
+    # A file with the shipped rates (no letter overridden) is the chip's own: command frames as for crisp.
+    shipped = tmp_path / "shipped.json"
+    shipped.write_text(dumps_params("crisp-tuned", {}, {}), encoding="utf-8")
+    assert main([*args, "--rules", str(shipped), "--log", str(tmp_path / "shipped.jsonl")]) == 0
     assert read_runlog(tmp_path / "shipped.jsonl").header.mode == "command"
     chip = ["track", "--source", str(frames), "--port", "loop://", "--controller", "crisp-tuned", "--on-chip"]
     assert main([*chip, "--rules", str(p), "--log", str(tmp_path / "chip.jsonl")]) == 1
@@ -179,3 +184,37 @@ def test_track_log_names_the_packaged_rule_base_and_its_hash(tmp_path: Path) -> 
     # crisp has no rule file, and says none.
     assert main([*base, "--controller", "crisp", "--log", str(tmp_path / "c.jsonl")]) == 0
     assert read_runlog(tmp_path / "c.jsonl").header.rule_file is None
+
+
+def test_without_a_file_the_baselines_are_the_packaged_tuned_ones() -> None:
+    """``crisp-tuned`` and ``linear`` default to fuzzy/data/{crisp_tuned,linear_tuned}.json."""
+    from fuzzytrack.robot.params import packaged_params_path
+
+    lin_file = packaged_params_path("linear")
+    crisp_file = packaged_params_path("crisp-tuned")
+    assert lin_file.name == "linear_tuned.json" and crisp_file.name == "crisp_tuned.json"
+    lin = json.loads(lin_file.read_text(encoding="utf-8"))
+    assert lin["provenance"]["command"].startswith("fuzzytrack tune linear --spec default --budget 200")
+    assert make_controller("linear").gains == LinearGains(**lin["gains"])  # type: ignore[attr-defined]
+    assert make_controller("linear").gains != LinearGains()  # type: ignore[attr-defined]
+    crisp = json.loads(crisp_file.read_text(encoding="utf-8"))
+    assert crisp["provenance"]["command"].startswith("fuzzytrack tune crisp --spec default --budget 200")
+    rates = make_controller("crisp-tuned").rates  # type: ignore[attr-defined]
+    assert rates.L == tuple(crisp["rates"]["L"]) and rates.F == tuple(crisp["rates"]["F"])
+    assert rates != CommandRates()
+    assert make_controller("crisp").rates == CommandRates()  # type: ignore[attr-defined]
+
+
+def test_experiment_chunks_follow_the_packaged_parameters(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A chunk of ``linear`` without a file is keyed by the packaged file's bytes (no stale resume)."""
+    from fuzzytrack.analysis.experiments import ControllerFactory
+    from fuzzytrack.robot import params
+
+    before = ControllerFactory("linear").fingerprint()
+    other = tmp_path / "linear_tuned.json"
+    other.write_text(dumps_params("linear", {"k_turn": 2.0}, {}), encoding="utf-8")
+    monkeypatch.setattr(params, "packaged_params_path", lambda controller: other)
+    assert ControllerFactory("linear").fingerprint() != before
+    assert ControllerFactory("crisp").fingerprint() == "crisp"
