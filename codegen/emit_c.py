@@ -5,10 +5,12 @@ The C is integer-only C99 that SDCC (pic14, pic16) and XC8 accept: ``stdint.h`` 
 division anywhere: the cell comes from shifts and masks (:mod:`codegen.grid`).  The
 interpolation comes in two variants that compute the same exact result
 (:mod:`codegen.model`): on pic14 (no multiplier) the products with the 4-bit fractions
-are Horner shift-adds (``fis_mul4``) on file-scope state that ``FIS_RAM_AT`` may place at
-fixed addresses; on the PIC18 (``__SDCC_pic16``, ``_PIC18``, or ``-DFIS_USE_HW_MULTIPLY``
-for host tests) only 8x8 -> 16 bit products, one ``MULWF`` each, with each cell row and
-the final step in inline assembly on SDCC's pic16 (the C form for every other compiler).
+are Horner shift-adds on file-scope state that ``FIS_RAM_AT`` may place at fixed addresses,
+in inline assembly on SDCC's pic14 (``RETLW`` table reads through a jump helper; the C
+``fis_mul4`` form for other compilers); on the PIC18 (``__SDCC_pic16``, ``_PIC18``, or
+``-DFIS_USE_HW_MULTIPLY`` for host tests) only 8x8 -> 16 bit products, one ``MULWF`` each,
+on SDCC's pic16 in inline assembly: the whole ``fis_eval_q`` for 17-node axes, else each
+cell row and the final step (the C form for every other compiler).
 An output whose nodes are another's mirrored in the first input (:func:`mirror_sources`)
 reads that output's table with the rows reversed instead of storing its own.
 
@@ -23,7 +25,7 @@ The last two are wrappers, left out with ``-DFIS_EVAL_Q_ONLY``.  For the ball co
 the second is
 ``void fis_eval(int8_t x_offset_q, uint8_t box_size_q, int8_t *left_rate_q, int8_t *right_rate_q);``.
 
-A little over 600 lines, kept as one module on purpose: it is one concept (the C text of
+Just under 1,000 lines, kept as one module on purpose: it is one concept (the C text of
 one table set), and its helpers only make sense read next to the ``emit_c`` that strings
 them together (the two interpolation variants share the banner, tables and entry points).
 """
@@ -582,6 +584,140 @@ def _cell_hw_c(prefix: str, table: str, out_idx: int, step: int) -> list[str]:
     ]
 
 
+#: SDCC pic16 scratch of the all-assembly fis_eval_q (one array: one RAM section, one bank).
+_P16_F0, _P16_F1, _P16_G0, _P16_G1, _P16_I1, _P16_U, _P16_A = 0, 1, 2, 3, 4, 5, 6
+_P16_RA, _P16_RB, _P16_HI, _P16_LO = 7, 9, 11, 12
+_P16_BYTES = 14
+
+
+def _p16_full_applies(tables: TableSet) -> bool:
+    """The all-assembly PIC18 ``fis_eval_q``: both axes 17 nodes with 16-code spans (4-bit
+    fractions straight from the low nibble) and every output stored or mirrored."""
+    n0, n1 = tables.grid.shape
+    return all(a.uniform_shift == FRAC_BITS for a in tables.grid.axes) and (n0 - 2) * n1 <= 0xFF
+
+
+def _p16_full_c(
+    tables: TableSet, prefix: str, sig_q: str, sources: Sequence[tuple[str, bool, int]]
+) -> list[str]:
+    """SDCC pic16: ``fis_eval_q`` whole in assembly (no C frame, no temporaries).
+
+    ``sources`` per output: (table, mirrored, output index). SDCC's pic16 calling convention:
+    the caller pushes the arguments (the last first) on the software stack and pops them, so
+    on entry the first is at ``FSR1 + 1`` and the second at ``FSR1 + 2`` (``PLUSW1``, 0xFE3).
+    The arithmetic is the C form's: ``a = 17 i0`` in a byte, row ``r = g1 w + f1 w'`` with
+    ``MULWF``, ``out = hi + ((lo + 128) >> 8) - 127``; the state is one array (one bank).
+    """
+    p = prefix
+    n0, n1 = tables.grid.shape
+    q = tables.quant
+
+    def s(off: int) -> str:
+        return f"_{p}_s + {off}"
+
+    lines = [
+        f"static volatile uint8_t {p}_s[{_P16_BYTES}];",
+        "",
+        f"{sig_q} __naked",
+        "{",
+        *[f"    (void){qi.c_name};" for qi in q.inputs],
+        "    __asm",
+        f"        BANKSEL _{p}_s",
+    ]
+    for ax, (qi, f, g) in enumerate(zip(q.inputs, (_P16_F0, _P16_F1), (_P16_G0, _P16_G1), strict=True)):
+        lines += [f"        MOVLW   {ax + 1}", "        MOVF    0xFE3, W, A"]
+        if qi.signed:
+            lines.append("        XORLW   0x80")
+        lines += [
+            f"        MOVWF   {s(_P16_U)}, B",
+            "        ANDLW   0x0F",
+            f"        MOVWF   {s(f)}, B",
+            "        SUBLW   0x10",
+            f"        MOVWF   {s(g)}, B",
+            f"        SWAPF   {s(_P16_U)}, W, B",
+            "        ANDLW   0x0F",
+        ]
+        if ax == 0:
+            # a = 17 i0 = (u0 & 0xF0) + i0 <= 255
+            lines += [
+                f"        MOVWF   {s(_P16_A)}, B",
+                f"        MOVF    {s(_P16_U)}, W, B",
+                "        ANDLW   0xF0",
+                f"        ADDWF   {s(_P16_A)}, F, B",
+            ]
+        else:
+            lines.append(f"        MOVWF   {s(_P16_I1)}, B")
+    for table, mirrored, out_idx in sources:
+        base = (n0 - 1) * n1 if mirrored else 0
+        step = ((-n1 if mirrored else n1) - 2) & 0xFFFF
+        lines += [
+            f"        MOVLW   LOW(_{table} + {base})",
+            "        MOVWF   0xFF6, A",
+            f"        MOVLW   HIGH(_{table} + {base})",
+            "        MOVWF   0xFF7, A",
+            "        CLRF    0xFF8, A",
+            f"        MOVF    {s(_P16_I1)}, W, B",
+            "        ADDWF   0xFF6, F, A",
+            "        MOVLW   0",
+            "        ADDWFC  0xFF7, F, A",
+            f"        MOVF    {s(_P16_A)}, W, B",
+        ]
+        if mirrored:  # (n0 - 1 - i0) * n1 + i1
+            lines += ["        SUBWF   0xFF6, F, A", "        MOVLW   0", "        SUBWFB  0xFF7, F, A"]
+        else:  # i0 * n1 + i1
+            lines += ["        ADDWF   0xFF6, F, A", "        MOVLW   0", "        ADDWFC  0xFF7, F, A"]
+        for r, move in ((_P16_RA, False), (_P16_RB, True)):
+            if move:
+                lines += [
+                    f"        MOVLW   0x{step & 0xFF:02X}",
+                    "        ADDWF   0xFF6, F, A",
+                    f"        MOVLW   0x{step >> 8:02X}",
+                    "        ADDWFC  0xFF7, F, A",
+                ]
+            lines += [
+                "        TBLRD*+",
+                "        MOVF    0xFF5, W, A",
+                f"        MULWF   {s(_P16_G1)}, B",
+                f"        MOVFF   0xFF3, {s(r)}",
+                f"        MOVFF   0xFF4, {s(r + 1)}",
+                "        TBLRD*+",
+                "        MOVF    0xFF5, W, A",
+                f"        MULWF   {s(_P16_F1)}, B",
+                "        MOVF    0xFF3, W, A",
+                f"        ADDWF   {s(r)}, F, B",
+                "        MOVF    0xFF4, W, A",
+                f"        ADDWFC  {s(r + 1)}, F, B",
+            ]
+        lines += [
+            f"        MOVF    {s(_P16_G0)}, W, B",
+            f"        MULWF   {s(_P16_RA + 1)}, B",
+            f"        MOVFF   0xFF3, {s(_P16_HI)}",
+            f"        MOVF    {s(_P16_G0)}, W, B",
+            f"        MULWF   {s(_P16_RA)}, B",
+            f"        MOVFF   0xFF3, {s(_P16_LO)}",
+            f"        MOVFF   0xFF4, {s(_P16_LO + 1)}",
+            f"        MOVF    {s(_P16_F0)}, W, B",
+            f"        MULWF   {s(_P16_RB + 1)}, B",
+            "        MOVF    0xFF3, W, A",
+            f"        ADDWF   {s(_P16_HI)}, F, B",
+            f"        MOVF    {s(_P16_F0)}, W, B",
+            f"        MULWF   {s(_P16_RB)}, B",
+            "        MOVF    0xFF3, W, A",
+            f"        ADDWF   {s(_P16_LO)}, F, B",
+            "        MOVF    0xFF4, W, A",
+            f"        ADDWFC  {s(_P16_LO + 1)}, F, B",
+            "        MOVLW   0x80",
+            f"        ADDWF   {s(_P16_LO)}, F, B",
+            "        MOVLW   0x00",
+            f"        ADDWFC  {s(_P16_LO + 1)}, W, B",
+            f"        ADDWF   {s(_P16_HI)}, W, B",
+            f"        ADDLW   0x{(256 - NODE_BIAS) & 0xFF:02X}",
+            f"        MOVFF   0xFE8, _{p}_out_q + {out_idx}",
+        ]
+    lines += ["        RETURN", "    __endasm;", "}", ""]
+    return lines
+
+
 def emit_c(
     tables: TableSet,
     *,
@@ -712,6 +848,19 @@ def emit_c(
         c += _pair_sa_c(prefix, tname[qo.name])
     c += [*_col_sa_c(prefix), "#endif", ""]
     c += [f"#if !({hw}) && {_PIC14_ASM}", *_rd_p14_c(prefix, "ka"), *_rd_p14_c(prefix, "kb"), "#endif", ""]
+    p16_full = _p16_full_applies(tables)
+    if p16_full:
+        srcs = []
+        for qo in q.outputs:
+            src = mirrors.get(qo.name)
+            srcs.append((tname[src] if src else tname[qo.name], src is not None, out_index[qo.name]))
+        c += [
+            "/* SDCC pic16: fis_eval_q whole in assembly (17-node axes); the C below for every other",
+            " * compiler and the host. */",
+            "#if defined(__SDCC_pic16)",
+            *_p16_full_c(tables, prefix, sig_q, srcs),
+            "#else",
+        ]
     c += [
         f"{sig_q}",
         "{",
@@ -793,6 +942,8 @@ def emit_c(
             "#endif",
         ]
     c += ["}", ""]
+    if p16_full:
+        c += ["#endif", ""]
     c += [f"#if !defined({P}_EVAL_Q_ONLY)", f"{sig}", "{", f"    {prefix}_eval_q({in_args});"]
     for k, qo in enumerate(q.outputs):
         c.append(f"    *{qo.c_name} = {prefix}_out_q[{k}];")

@@ -153,6 +153,176 @@ static void fis_rd_kb(void) __naked
 
 #endif
 
+/* SDCC pic16: fis_eval_q whole in assembly (17-node axes); the C below for every other
+ * compiler and the host. */
+#if defined(__SDCC_pic16)
+static volatile uint8_t fis_s[14];
+
+void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q) __naked
+{
+    (void)x_offset_q;
+    (void)box_size_q;
+    __asm
+        BANKSEL _fis_s
+        MOVLW   1
+        MOVF    0xFE3, W, A
+        XORLW   0x80
+        MOVWF   _fis_s + 5, B
+        ANDLW   0x0F
+        MOVWF   _fis_s + 0, B
+        SUBLW   0x10
+        MOVWF   _fis_s + 2, B
+        SWAPF   _fis_s + 5, W, B
+        ANDLW   0x0F
+        MOVWF   _fis_s + 6, B
+        MOVF    _fis_s + 5, W, B
+        ANDLW   0xF0
+        ADDWF   _fis_s + 6, F, B
+        MOVLW   2
+        MOVF    0xFE3, W, A
+        MOVWF   _fis_s + 5, B
+        ANDLW   0x0F
+        MOVWF   _fis_s + 1, B
+        SUBLW   0x10
+        MOVWF   _fis_s + 3, B
+        SWAPF   _fis_s + 5, W, B
+        ANDLW   0x0F
+        MOVWF   _fis_s + 4, B
+        MOVLW   LOW(_fis_left_rate_nodes + 0)
+        MOVWF   0xFF6, A
+        MOVLW   HIGH(_fis_left_rate_nodes + 0)
+        MOVWF   0xFF7, A
+        CLRF    0xFF8, A
+        MOVF    _fis_s + 4, W, B
+        ADDWF   0xFF6, F, A
+        MOVLW   0
+        ADDWFC  0xFF7, F, A
+        MOVF    _fis_s + 6, W, B
+        ADDWF   0xFF6, F, A
+        MOVLW   0
+        ADDWFC  0xFF7, F, A
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 3, B
+        MOVFF   0xFF3, _fis_s + 7
+        MOVFF   0xFF4, _fis_s + 8
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 1, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 7, F, B
+        MOVF    0xFF4, W, A
+        ADDWFC  _fis_s + 8, F, B
+        MOVLW   0x0F
+        ADDWF   0xFF6, F, A
+        MOVLW   0x00
+        ADDWFC  0xFF7, F, A
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 3, B
+        MOVFF   0xFF3, _fis_s + 9
+        MOVFF   0xFF4, _fis_s + 10
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 1, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 9, F, B
+        MOVF    0xFF4, W, A
+        ADDWFC  _fis_s + 10, F, B
+        MOVF    _fis_s + 2, W, B
+        MULWF   _fis_s + 8, B
+        MOVFF   0xFF3, _fis_s + 11
+        MOVF    _fis_s + 2, W, B
+        MULWF   _fis_s + 7, B
+        MOVFF   0xFF3, _fis_s + 12
+        MOVFF   0xFF4, _fis_s + 13
+        MOVF    _fis_s + 0, W, B
+        MULWF   _fis_s + 10, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 11, F, B
+        MOVF    _fis_s + 0, W, B
+        MULWF   _fis_s + 9, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 12, F, B
+        MOVF    0xFF4, W, A
+        ADDWFC  _fis_s + 13, F, B
+        MOVLW   0x80
+        ADDWF   _fis_s + 12, F, B
+        MOVLW   0x00
+        ADDWFC  _fis_s + 13, W, B
+        ADDWF   _fis_s + 11, W, B
+        ADDLW   0x81
+        MOVFF   0xFE8, _fis_out_q + 0
+        MOVLW   LOW(_fis_left_rate_nodes + 272)
+        MOVWF   0xFF6, A
+        MOVLW   HIGH(_fis_left_rate_nodes + 272)
+        MOVWF   0xFF7, A
+        CLRF    0xFF8, A
+        MOVF    _fis_s + 4, W, B
+        ADDWF   0xFF6, F, A
+        MOVLW   0
+        ADDWFC  0xFF7, F, A
+        MOVF    _fis_s + 6, W, B
+        SUBWF   0xFF6, F, A
+        MOVLW   0
+        SUBWFB  0xFF7, F, A
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 3, B
+        MOVFF   0xFF3, _fis_s + 7
+        MOVFF   0xFF4, _fis_s + 8
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 1, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 7, F, B
+        MOVF    0xFF4, W, A
+        ADDWFC  _fis_s + 8, F, B
+        MOVLW   0xED
+        ADDWF   0xFF6, F, A
+        MOVLW   0xFF
+        ADDWFC  0xFF7, F, A
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 3, B
+        MOVFF   0xFF3, _fis_s + 9
+        MOVFF   0xFF4, _fis_s + 10
+        TBLRD*+
+        MOVF    0xFF5, W, A
+        MULWF   _fis_s + 1, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 9, F, B
+        MOVF    0xFF4, W, A
+        ADDWFC  _fis_s + 10, F, B
+        MOVF    _fis_s + 2, W, B
+        MULWF   _fis_s + 8, B
+        MOVFF   0xFF3, _fis_s + 11
+        MOVF    _fis_s + 2, W, B
+        MULWF   _fis_s + 7, B
+        MOVFF   0xFF3, _fis_s + 12
+        MOVFF   0xFF4, _fis_s + 13
+        MOVF    _fis_s + 0, W, B
+        MULWF   _fis_s + 10, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 11, F, B
+        MOVF    _fis_s + 0, W, B
+        MULWF   _fis_s + 9, B
+        MOVF    0xFF3, W, A
+        ADDWF   _fis_s + 12, F, B
+        MOVF    0xFF4, W, A
+        ADDWFC  _fis_s + 13, F, B
+        MOVLW   0x80
+        ADDWF   _fis_s + 12, F, B
+        MOVLW   0x00
+        ADDWFC  _fis_s + 13, W, B
+        ADDWF   _fis_s + 11, W, B
+        ADDLW   0x81
+        MOVFF   0xFE8, _fis_out_q + 1
+        RETURN
+    __endasm;
+}
+
+#else
 void fis_eval_q(int8_t x_offset_q, uint8_t box_size_q)
 {
     uint8_t u0;
@@ -862,6 +1032,8 @@ fis_o1c_0:
     fis_out_q[1] = (int8_t)((int16_t)fis_w - 127);
 #endif
 }
+
+#endif
 
 #if !defined(FIS_EVAL_Q_ONLY)
 void fis_eval(int8_t x_offset_q, uint8_t box_size_q, int8_t *left_rate_q, int8_t *right_rate_q)

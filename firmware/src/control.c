@@ -63,23 +63,25 @@ static uint8_t ctl_crisp(void)
 }
 
 /* ctl_left_q/ctl_right_q hold rates from a rate frame or fis_eval: clamp -128
- * to -127 and apply them without a letter. */
-static void ctl_apply_rates(void)
-{
-    ctl_command = PROTO_CMD_NONE;
-    if (ctl_left_q == -128) {
-        ctl_left_q = -127;
-    }
-    if (ctl_right_q == -128) {
-        ctl_right_q = -127;
-    }
-}
+ * to -127 and apply them without a letter. A macro, not a function: on the
+ * PIC18 the call and SDCC's frame for it cost about 10 of the fuzzy update's
+ * cycles (firmware/README.md, Resources). */
+#define CTL_APPLY_RATES() \
+    do { \
+        ctl_command = PROTO_CMD_NONE; \
+        if (ctl_left_q == -128) { \
+            ctl_left_q = -127; \
+        } \
+        if (ctl_right_q == -128) { \
+            ctl_right_q = -127; \
+        } \
+    } while (0)
 
 void ctl_rates(void)
 {
     ctl_left_q = (int8_t)proto_arg0;
     ctl_right_q = (int8_t)proto_arg1;
-    ctl_apply_rates();
+    CTL_APPLY_RATES();
 }
 
 uint8_t ctl_measurement(void)
@@ -94,7 +96,7 @@ uint8_t ctl_measurement(void)
         fis_eval_q((int8_t)proto_arg1, proto_arg2);
         ctl_left_q = fis_out_q[FIS_OUT_LEFT_RATE];
         ctl_right_q = fis_out_q[FIS_OUT_RIGHT_RATE];
-        ctl_apply_rates();
+        CTL_APPLY_RATES();
         return (uint8_t)(PROTO_RFLAG_FOUND | PROTO_RFLAG_FUZZY);
     }
     ctl_command = ctl_crisp();

@@ -794,13 +794,13 @@ def test_bench_counts_cycles(target: str, pic_toolchain: Path) -> None:
     assert r.fuzzy_frame_with_ticks > r.fuzzy_frame.max  # a frame spans > 1 tick on both parts
     if r.fuzzy_update_cycles > 5_000_000 // _config()["APP_TICK_HZ"]:
         assert r.fuzzy_control_with_ticks > r.fuzzy_update_cycles  # at least one tick inside
-    # The budgets (firmware/README.md, Resources): the update itself on both parts; on the
-    # 16F877A also with the tick interrupt at full rate (bound over the worst app_tick), which
-    # the PIC18 misses (its figures and the reason are in the README).
+    # The budgets (firmware/README.md, Resources): the update itself, and as measured with the
+    # tick interrupt at full rate, on both parts; on the 16F877A also the bound over the worst
+    # app_tick, which the PIC18 misses by a few cycles (its figures and why: the README).
     assert r.within_budget, (r.fuzzy_update_cycles, r.budget_cycles)
+    assert r.fuzzy_control_with_ticks <= r.budget_cycles
     if target == "16f877a":
         assert r.fuzzy_update_with_ticks_cycles <= r.budget_cycles
-        assert r.fuzzy_control_with_ticks <= r.budget_cycles
 
 
 # ---------------------------------------------------------------------------
