@@ -143,6 +143,15 @@ class FixedPointController:
         right = np.asarray(outs["right_rate"].dequantise(codes["right_rate"]), dtype=float)
         return left, right
 
+    def search_rates(self) -> tuple[float, float]:
+        """``(left_rate, right_rate)`` of the search ``P`` as the wire carries them (quantised)."""
+        return self._search_rates()
+
+    @property
+    def rates_by_code(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """``(left_rate, right_rate)`` of the model at every code pair ``[u0, u1]``, shape (256, 256) each."""
+        return self._rates_by_code
+
     def decide_array(
         self,
         x_offset_px: npt.ArrayLike,

@@ -19,11 +19,13 @@ the integer nodes ``v`` (codes -127..127):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
+import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -90,12 +92,102 @@ def design_matrix(grid: Grid) -> sp.csr_matrix:
 def _solve(
     w: sp.csr_matrix, t: npt.NDArray[np.float64], d: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
+    """The weighted least-squares nodes ``argmin sum d (W v - t)^2`` through sparse normal equations.
+
+    The reference for :class:`_NormalEquations`, which gives the same nodes from the
+    grid's separable weights (``tests/codegen/test_fit_speed.py`` compares them).
+    """
     wd = w.multiply(d[:, None]).tocsr()
     a = (w.T @ wd).tocsc()
     rhs = wd.T @ t
     ridge = 1e-12 * float(a.diagonal().max())
     a = a + ridge * sp.identity(a.shape[0], format="csc")
     return np.asarray(spla.spsolve(a, rhs), dtype=float)
+
+
+class _NormalEquations:
+    """Weighted least squares on one grid from its separable weights, without sparse products.
+
+    Row ``(u0, u1)`` of the design matrix is ``wx(u0) (x) wy(u1)``: ``wx(u0)`` holds the
+    first input's two weights ``(16 - fx) / 16`` and ``fx / 16`` (on nodes ``i``, ``i + 1``),
+    ``wy(u1)`` the second's.  So the normal matrix is
+
+    ``A[(i, j), (i', j')] = sum_u0 wx_i(u0) wx_i'(u0) sum_u1 D[u0, u1] wy_j(u1) wy_j'(u1)``
+
+    which is non-zero for ``|i - i'| <= 1`` and ``|j - j'| <= 1`` only: two small dense
+    products per solve (``D`` times the ``wy`` products of the three offsets, then the
+    ``wx`` products of the three offsets times that), and ``rhs = Wx^T (D * T) Wy``.
+    The dense system (``n0 n1`` unknowns, same ridge as :func:`_solve`) is solved by
+    Cholesky.  About 10x faster than :func:`_solve` on 17x17, same nodes to ~1e-13.
+    """
+
+    def __init__(self, grid: Grid) -> None:
+        u = np.arange(N_CODES)
+        n0, n1 = grid.shape
+        self.shape = (n0, n1)
+        self.wx = self._weights(grid, 0, u)
+        self.wy = self._weights(grid, 1, u)
+        self.pxx = self._offset_products(self.wx)  # (256, 3 n0)
+        self.pyy = self._offset_products(self.wy)  # (256, 3 n1)
+        # Where block (p, o) of pxx^T @ (D @ pyy) lands in the dense normal matrix.
+        src, dst_r, dst_c = [], [], []
+        ii, jj = np.meshgrid(np.arange(n0), np.arange(n1), indexing="ij")
+        for pi, p in enumerate((-1, 0, 1)):
+            for oi, o in enumerate((-1, 0, 1)):
+                ok = (ii + p >= 0) & (ii + p < n0) & (jj + o >= 0) & (jj + o < n1)
+                i, j = ii[ok], jj[ok]
+                src.append((pi * n0 + i) * (3 * n1) + oi * n1 + j)
+                dst_r.append(i * n1 + j)
+                dst_c.append((i + p) * n1 + (j + o))
+        self.src = np.concatenate(src)
+        self.dst = (np.concatenate(dst_r), np.concatenate(dst_c))
+
+    @staticmethod
+    def _weights(grid: Grid, k: int, u: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
+        cell, frac = grid.axes[k].locate(u)
+        out = np.zeros((N_CODES, grid.shape[k]))
+        out[u, cell] = (_ONE - frac) / _ONE
+        out[u, cell + 1] += frac / _ONE
+        return out
+
+    @staticmethod
+    def _offset_products(w: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Columns ``[w_i w_{i-1} | w_i w_i | w_i w_{i+1}]`` (zero past the ends)."""
+        n = w.shape[1]
+        out = np.zeros((w.shape[0], 3 * n))
+        out[:, 1:n] = w[:, 1:] * w[:, :-1]
+        out[:, n : 2 * n] = w * w
+        out[:, 2 * n : 3 * n - 1] = w[:, :-1] * w[:, 1:]
+        return out
+
+    def solve(self, t: npt.NDArray[np.float64], d: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Nodes (flat, ``i * n1 + j``) for target ``t`` and weights ``d``, both flat (65536,)."""
+        d2 = d.reshape(N_CODES, N_CODES)
+        blocks = self.pxx.T @ (d2 @ self.pyy)
+        m = self.shape[0] * self.shape[1]
+        a = np.zeros((m, m))
+        a[self.dst] = blocks.ravel()[self.src]
+        rhs = (self.wx.T @ (d2 * t.reshape(N_CODES, N_CODES)) @ self.wy).ravel()
+        a[np.diag_indices(m)] += 1e-12 * float(a.diagonal().max())
+        return np.asarray(sla.solve(a, rhs, assume_a="pos"), dtype=float)
+
+
+@functools.lru_cache(maxsize=8)
+def _normal_equations(grid: Grid) -> _NormalEquations:
+    return _NormalEquations(grid)
+
+
+@functools.lru_cache(maxsize=1)
+def _blas() -> Any:
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def _one_blas_thread() -> Any:
+    """A context with BLAS on one thread: the fit's products are small, and on a loaded
+    machine OpenBLAS's threads made one solve ~60x slower (measured 1.6 s against 24 ms)."""
+    return _blas().limit(limits=1, user_api="blas")
 
 
 def _quantise_nodes(v: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
@@ -220,10 +312,22 @@ def fit_nodes(
         return _quantise_nodes(np.asarray(node_values, dtype=float))
     if method not in FIT_METHODS:
         raise ValueError(f"unknown fit method {method!r}; expected one of {', '.join(FIT_METHODS)}")
+    with _one_blas_thread():
+        return _fit(t, grid, method, cfg, design)
+
+
+def _fit(
+    t: npt.NDArray[np.float64],
+    grid: Grid,
+    method: FitMethod,
+    cfg: FitSettings,
+    design: sp.csr_matrix | None,
+) -> npt.NDArray[np.int64]:
     w = design if design is not None else design_matrix(grid)
     tf = t.ravel()
     d = np.ones(tf.size)
-    v = _solve(w, tf, d)
+    normal = _normal_equations(grid)
+    v = normal.solve(tf, d)
     if method == "minimax":
         best_v, best_max = v, float(np.abs(w @ v - tf).max())
         for _ in range(cfg.lawson_iterations):
@@ -233,7 +337,7 @@ def fit_nodes(
             d = d * np.maximum(e, 1e-6)
             d /= d.sum()
             d = np.maximum(d, 1e-9)
-            v = _solve(w, tf, d)
+            v = normal.solve(tf, d)
         if float(np.abs(w @ v - tf).max()) < best_max:
             best_v = v
         v = best_v

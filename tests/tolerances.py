@@ -140,3 +140,8 @@ DF_STAIRCASE_TOL = 2e-3
 
 #: Issue 15's target: the predicted limit-cycle amplitude within 25 % of the simulated one.
 DF_AMPLITUDE_TARGET = 0.25
+
+# The minimax fit's separable normal equations (codegen.fit._NormalEquations) against the
+# sparse reference solve, node values in output code units (measured ~1e-13: rounding of
+# a different summation order; the integer nodes came out identical on every case tried).
+FIT_NORMAL_EQUATIONS_TOL = 1e-9

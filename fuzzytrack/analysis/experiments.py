@@ -43,6 +43,7 @@ import io
 import math
 import os
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -58,17 +59,23 @@ from fuzzytrack.sim.faults import FaultOverrides
 from fuzzytrack.sim.variants import sim_config
 
 __all__ = [
+    "CONTROLLER_CACHE_SIZE",
+    "FIRMWARE_CACHE_SIZE",
     "KEY_COLUMNS",
     "RUN_COLUMNS",
     "Chunk",
     "ControllerFactory",
     "ExperimentResult",
+    "LRUCache",
+    "StackedChunk",
     "controllers_from_names",
     "evaluate",
     "parse_executor",
     "plan_chunks",
+    "plan_stacked_chunks",
     "read_rows",
     "run_chunk",
+    "run_stacked_chunk",
     "write_csv_atomic",
 ]
 
@@ -190,6 +197,97 @@ class Chunk:
         return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
 
 
+@dataclass(frozen=True)
+class StackedChunk:
+    """Runs of several controllers simulated as one batch: each controller on every ``runs`` pair.
+
+    The batch holds ``len(labels) * len(runs)`` runs, controller-major; each controller
+    decides for its own runs (:class:`fuzzytrack.sim.stacked.StackedController`), so
+    the rows are those of one :class:`Chunk` per controller.
+    """
+
+    families: tuple[Family, ...]
+    runs: tuple[tuple[int, int], ...]
+    split: str
+    labels: tuple[str, ...]
+    factories: tuple[Callable[[], Controller], ...]
+    fingerprints: tuple[str, ...]
+    plant: str
+    dropout: DropoutModel
+
+    @property
+    def n_runs(self) -> int:
+        """Runs in the batch (controllers times ``runs``)."""
+        return len(self.labels) * len(self.runs)
+
+    @property
+    def chunk_id(self) -> str:
+        """Hash of everything the rows depend on."""
+        text = repr(
+            (
+                "stacked",
+                [_family_fingerprint(f) for f in self.families],
+                self.runs,
+                self.split,
+                self.labels,
+                self.fingerprints,
+                self.plant,
+                self.dropout,
+            )
+        )
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()[:20]
+
+
+def plan_stacked_chunks(
+    spec: ExperimentSpec,
+    *,
+    split: str,
+    seeds: int | None,
+    controllers: Mapping[str, Callable[[], Controller]],
+    stack: int,
+    plant: str | None = None,
+    dropout: str | None = None,
+    families: Sequence[str] | None = None,
+    batch: int = DEFAULT_BATCH,
+) -> list[StackedChunk]:
+    """Chunks of up to ``stack`` controllers each, every one on the same runs (geometric camera).
+
+    Each chunk holds up to ``batch`` runs per controller (the runs cut as
+    :func:`plan_chunks` cuts them, longest first).
+    """
+    if stack <= 0:
+        raise ValueError(f"stack must be > 0, got {stack}")
+    plain = plan_chunks(
+        spec,
+        split=split,
+        seeds=seeds,
+        controllers=dict(list(controllers.items())[:1]),
+        plant=plant,
+        dropout=dropout,
+        families=families,
+        batch=batch,
+    )
+    items = list(controllers.items())
+    groups = [items[i : i + stack] for i in range(0, len(items), stack)]
+    out: list[StackedChunk] = []
+    for group in groups:
+        fps = tuple(f.fingerprint() if isinstance(f, ControllerFactory) else lab for lab, f in group)
+        for c in plain:
+            out.append(
+                StackedChunk(
+                    c.families,
+                    c.runs,
+                    split,
+                    tuple(lab for lab, _ in group),
+                    tuple(f for _, f in group),
+                    fps,
+                    c.plant,
+                    c.dropout,
+                )
+            )
+    return out
+
+
 def plan_chunks(
     spec: ExperimentSpec,
     *,
@@ -266,19 +364,93 @@ def plan_chunks(
     return out
 
 
-_CONTROLLERS: dict[tuple[str, str], Controller] = {}
+class LRUCache:
+    """A mapping of at most ``maxsize`` entries that drops the least recently used one.
+
+    ``on_evict`` (e.g. closing a simulator session) is called with each dropped value.
+    The worker processes' caches are these, so that a long tuning run (thousands of
+    candidate controllers, each ~1 MB of tables) does not grow a worker's memory.
+    """
+
+    def __init__(self, maxsize: int, on_evict: Callable[[Any], None] | None = None) -> None:
+        if maxsize <= 0:
+            raise ValueError(f"LRUCache: maxsize must be > 0, got {maxsize}")
+        self.maxsize = maxsize
+        self.on_evict = on_evict
+        self._items: OrderedDict[Any, Any] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._items
+
+    def get_or_make(self, key: Any, make: Callable[[], Any]) -> Any:
+        """The value of ``key``, made by ``make()`` (and kept) when absent."""
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key]
+        value = make()
+        self._items[key] = value
+        while len(self._items) > self.maxsize:
+            _, old = self._items.popitem(last=False)
+            if self.on_evict is not None:
+                self.on_evict(old)
+        return value
+
+    def clear(self) -> None:
+        """Drop every entry (calling ``on_evict`` on each)."""
+        while self._items:
+            _, old = self._items.popitem(last=False)
+            if self.on_evict is not None:
+                self.on_evict(old)
+
+
+#: Controllers kept per worker process: a tuning generation's candidates and the
+#: validation of its best fit many times over (a fixed-point controller holds ~1 MB).
+CONTROLLER_CACHE_SIZE = 64
+#: Firmware back ends (host library, gpsim sessions) kept open per worker process.
+FIRMWARE_CACHE_SIZE = 2
+
+_CONTROLLERS = LRUCache(CONTROLLER_CACHE_SIZE)
+
+
+def _controller_key(label: str, factory: Callable[[], Controller], fingerprint: str) -> Any:
+    # A hashable factory (a frozen dataclass) is its own key: the same candidate under
+    # another label (a tuning run's validation of a training candidate) is built once.
+    try:
+        hash(factory)
+    except TypeError:
+        return (label, fingerprint)
+    return (fingerprint if isinstance(factory, ControllerFactory) else "", factory)
+
+
+def _controller(label: str, factory: Callable[[], Controller], fingerprint: str) -> Controller:
+    """The controller of ``factory``, built once per worker process (controllers are pure)."""
+    ctl: Controller = _CONTROLLERS.get_or_make(_controller_key(label, factory, fingerprint), factory)
+    return ctl
+
+
+def _metrics_by_run(batch: Any, lengths: Sequence[int], config: Any) -> list[dict[str, Any]]:
+    """Task metrics of every run of a batch, each cut to its own number of frames."""
+    settings = TaskSettings.for_config(config)
+    per_run: list[dict[str, Any]] = [{} for _ in lengths]
+    for n in sorted(set(lengths)):
+        idx = [i for i, m in enumerate(lengths) if m == n]
+        for i, m in zip(
+            idx, task_metrics_of_batch(batch.select(idx, n), settings=settings).rows(), strict=True
+        ):
+            per_run[i] = m
+    return per_run
 
 
 def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     """Simulate one chunk and return its rows (column names :data:`RUN_COLUMNS`).
 
     Controllers are built once per worker process and reused (they are pure functions of
-    their inputs).
+    their inputs; :data:`CONTROLLER_CACHE_SIZE` are kept).
     """
-    key = (chunk.label, chunk.fingerprint)
-    ctl = _CONTROLLERS.get(key)
-    if ctl is None:
-        ctl = _CONTROLLERS[key] = chunk.factory()
+    ctl = _controller(chunk.label, chunk.factory, chunk.fingerprint)
     config = sim_config(chunk.plant, chunk.dropout)
     scenarios = [chunk.families[fi].scenario(s) for fi, s in chunk.runs]
     if chunk.firmware:
@@ -290,14 +462,7 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
         sensors = [VisionSensor(config.camera, seed=sc.seed) for sc in scenarios]
     lengths = [frame_count(sc.duration_s, config.dt_s) for sc in scenarios]
     batch = simulate_batch(scenarios, ctl, config=config, sensors=sensors, n_frames=max(lengths))
-    settings = TaskSettings.for_config(config)
-    per_run: list[dict[str, Any]] = [{} for _ in scenarios]
-    for n in sorted(set(lengths)):
-        idx = [i for i, m in enumerate(lengths) if m == n]
-        for i, m in zip(
-            idx, task_metrics_of_batch(batch.select(idx, n), settings=settings).rows(), strict=True
-        ):
-            per_run[i] = m
+    per_run = _metrics_by_run(batch, lengths, config)
     rows = []
     for (fi, seed), m in zip(chunk.runs, per_run, strict=True):
         row: dict[str, Any] = {
@@ -314,7 +479,39 @@ def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
     return rows
 
 
-_FIRMWARE: dict[str, Any] = {}
+def run_stacked_chunk(chunk: StackedChunk) -> list[dict[str, Any]]:
+    """Simulate a stacked chunk as one batch; the rows of every controller (controller-major)."""
+    from fuzzytrack.sim.stacked import StackedController
+
+    ctls = [
+        _controller(lab, f, fp)
+        for lab, f, fp in zip(chunk.labels, chunk.factories, chunk.fingerprints, strict=True)
+    ]
+    config = sim_config(chunk.plant, chunk.dropout)
+    scenarios = [chunk.families[fi].scenario(s) for fi, s in chunk.runs]
+    lengths = [frame_count(sc.duration_s, config.dt_s) for sc in scenarios]
+    n = len(scenarios)
+    stacked = StackedController(ctls, [c for c in range(len(ctls)) for _ in range(n)])
+    batch = simulate_batch(scenarios * len(ctls), stacked, config=config, n_frames=max(lengths))
+    per_run = _metrics_by_run(batch, lengths * len(ctls), config)
+    rows = []
+    for c, label in enumerate(chunk.labels):
+        for (fi, seed), m in zip(chunk.runs, per_run[c * n : (c + 1) * n], strict=True):
+            row: dict[str, Any] = {
+                "family": chunk.families[fi].name,
+                "split": chunk.split,
+                "seed": seed,
+                "controller": label,
+                "plant": chunk.plant,
+                "dropout": chunk.dropout.name,
+                "vision": False,
+            }
+            row.update(m)
+            rows.append(row)
+    return rows
+
+
+_FIRMWARE = LRUCache(FIRMWARE_CACHE_SIZE, on_evict=lambda fw: fw.close())
 
 
 def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[Any]) -> list[dict[str, Any]]:
@@ -329,9 +526,7 @@ def _firmware_rows(chunk: Chunk, ctl: Controller, config: Any, scenarios: list[A
     f = chunk.factory
     own_rules = isinstance(f, ControllerFactory) and f.rules is not None and f.name != "crisp"
 
-    fw = _FIRMWARE.get(chunk.firmware)
-    if fw is None:
-        fw = _FIRMWARE[chunk.firmware] = open_firmware(chunk.firmware)
+    fw = _FIRMWARE.get_or_make(chunk.firmware, lambda: open_firmware(chunk.firmware))
     settings = TaskSettings.for_config(config)
     rows = []
     for (fi, seed), sc in zip(chunk.runs, scenarios, strict=True):
@@ -426,6 +621,8 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
 class _Inline:
     """Runs chunks in this process, one after the other."""
 
+    slots = 1
+
     def map_unordered(self, fn: Callable[[Chunk], Any], chunks: Sequence[Chunk]) -> Iterable[tuple[int, Any]]:
         for i, c in enumerate(chunks):
             yield i, fn(c)
@@ -437,6 +634,7 @@ class _Inline:
 class _Local:
     def __init__(self, workers: int) -> None:
         self.pool = ProcessPoolExecutor(max_workers=workers)
+        self.slots = workers
 
     def map_unordered(self, fn: Callable[[Chunk], Any], chunks: Sequence[Chunk]) -> Iterable[tuple[int, Any]]:
         futures = {self.pool.submit(fn, c): i for i, c in enumerate(chunks)}
@@ -457,6 +655,11 @@ class _Dask:
             self.client = Client(address, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise ValueError(f"cannot reach the Dask scheduler at {address} ({exc})") from None
+
+    @property
+    def slots(self) -> int:
+        """Threads of all workers: how many chunks run at once."""
+        return max(1, sum(self.client.nthreads().values()))
 
     def map_unordered(self, fn: Callable[[Chunk], Any], chunks: Sequence[Chunk]) -> Iterable[tuple[int, Any]]:
         from distributed import as_completed as dask_completed
@@ -498,6 +701,14 @@ class ExperimentResult:
     simulated_s: float
 
 
+def _labels(chunk: Chunk | StackedChunk) -> tuple[str, ...]:
+    return chunk.labels if isinstance(chunk, StackedChunk) else (chunk.label,)
+
+
+def _runs_in(chunk: Chunk | StackedChunk) -> int:
+    return len(chunk.runs) * len(_labels(chunk))
+
+
 def evaluate(
     spec: ExperimentSpec,
     *,
@@ -515,6 +726,7 @@ def evaluate(
     progress: bool = True,
     firmware: str | None = None,
     fault_overrides: FaultOverrides | None = None,
+    stack: int | None = None,
 ) -> ExperimentResult:
     """Run an experiment and return its runs table (see the module notes).
 
@@ -553,29 +765,56 @@ def evaluate(
         Fields replacing every firmware run's own wire faults (its family's or named
         scenario's ``faults``): the command line's ``--wire-drop``, ``--wire-corrupt``,
         ``--link-cut``.
+    stack : int, optional
+        Up to this many controllers simulated together in one batch
+        (:func:`plan_stacked_chunks`; the geometric camera only): the same rows, less
+        per-frame work per controller.  None: one chunk per controller.
     """
     from tqdm import tqdm
 
-    chunks = plan_chunks(
-        spec,
-        split=split,
-        seeds=seeds,
-        controllers=controllers,
-        plant=plant,
-        dropout=dropout,
-        vision=vision,
-        families=families,
-        batch=batch,
-        firmware=firmware,
-        fault_overrides=fault_overrides,
-    )
+    chunks: list[Chunk | StackedChunk]
+    if stack is not None:
+        if vision or firmware:
+            raise ValueError(
+                "stacked runs use the geometric camera without firmware (drop --vision/--firmware)"
+            )
+        chunks = list(
+            plan_stacked_chunks(
+                spec,
+                split=split,
+                seeds=seeds,
+                controllers=controllers,
+                stack=stack,
+                plant=plant,
+                dropout=dropout,
+                families=families,
+                batch=batch,
+            )
+        )
+    else:
+        chunks = list(
+            plan_chunks(
+                spec,
+                split=split,
+                seeds=seeds,
+                controllers=controllers,
+                plant=plant,
+                dropout=dropout,
+                vision=vision,
+                families=families,
+                batch=batch,
+                firmware=firmware,
+                fault_overrides=fault_overrides,
+            )
+        )
+    fn: Callable[[Any], list[dict[str, Any]]] = run_chunk if stack is None else run_stacked_chunk
     t0 = time.perf_counter()
     results: list[list[dict[str, Any]] | None] = [None] * len(chunks)
     folder = Path(out_dir) / "chunks" if out_dir is not None else None
     if folder is not None:
         folder.mkdir(parents=True, exist_ok=True)
-        for i, c in enumerate(chunks):
-            f = folder / f"{c.chunk_id}.csv"
+        for i, ck in enumerate(chunks):
+            f = folder / f"{ck.chunk_id}.csv"
             if f.is_file():
                 try:
                     results[i] = read_rows(f)
@@ -583,8 +822,8 @@ def evaluate(
                     results[i] = None  # a damaged chunk is run again
     reused = sum(r is not None for r in results)
     todo = [i for i, r in enumerate(results) if r is None]
-    total_runs = sum(len(c.runs) for c in chunks)
-    done_runs = sum(len(chunks[i].runs) for i, r in enumerate(results) if r is not None)
+    total_runs = sum(_runs_in(c) for c in chunks)
+    done_runs = sum(_runs_in(chunks[i]) for i, r in enumerate(results) if r is not None)
     ex = parse_executor(executor, workers=workers) if isinstance(executor, str) else executor
     try:
         with tqdm(
@@ -595,18 +834,18 @@ def evaluate(
             disable=not progress,
             leave=False,
         ) as bar:
-            for j, rows in ex.map_unordered(run_chunk, [chunks[i] for i in todo]):
+            for j, rows in ex.map_unordered(fn, [chunks[i] for i in todo]):
                 i = todo[j]
                 results[i] = rows
                 if folder is not None:
                     write_csv_atomic(folder / f"{chunks[i].chunk_id}.csv", RUN_COLUMNS, rows)
-                bar.update(len(chunks[i].runs))
+                bar.update(_runs_in(chunks[i]))
     finally:
         if isinstance(executor, str):
             ex.close()
     # Table order whatever the chunking: family (spec order), controller, seed.
     fam_order = {f.name: i for c in chunks for i, f in enumerate(_chosen(spec, families))}
-    ctl_order = {label: i for i, label in enumerate(dict.fromkeys(c.label for c in chunks))}
+    ctl_order = {label: i for i, label in enumerate(dict.fromkeys(lab for c in chunks for lab in _labels(c)))}
     rows_out = sorted(
         (r for res in results for r in (res or [])),
         key=lambda r: (fam_order[r["family"]], ctl_order[r["controller"]], r["seed"]),
@@ -614,7 +853,7 @@ def evaluate(
     for r in rows_out:  # the Python loop has no wire: its link metrics are empty
         for metric in LINK_METRICS:
             r.setdefault(metric, math.nan)
-    simulated = sum(c.families[fi].duration_s for c in chunks for fi, _ in c.runs)
+    simulated = sum(c.families[fi].duration_s * len(_labels(c)) for c in chunks for fi, _ in c.runs)
     return ExperimentResult(rows_out, len(chunks), reused, time.perf_counter() - t0, simulated)
 
 

@@ -784,11 +784,19 @@ def _scores(
     dropout: str | None,
     families: Sequence[str] | None,
     weights: ObjectiveWeights,
+    stacked: bool = True,
 ) -> list[float]:
-    """Objective of each factory on ``split``: every candidate's runs in one executor batch."""
+    """Objective of each factory on ``split``: every candidate's runs in one executor batch.
+
+    ``stacked`` (the default) simulates the candidates together, one stacked batch per
+    executor slot (:func:`fuzzytrack.analysis.experiments.plan_stacked_chunks`): the same
+    rows as one batch per candidate (``stacked=False``, the reference), less work.
+    """
     from fuzzytrack.analysis.experiments import evaluate
 
     labels = [_label(f, i) for i, f in enumerate(factories)]
+    slots = int(getattr(executor, "slots", 1))
+    stack = max(1, -(-len(factories) // slots)) if stacked else None
     res = evaluate(
         spec,
         split=split,
@@ -799,6 +807,7 @@ def _scores(
         families=families,
         executor=executor,
         progress=False,
+        stack=stack,
     )
     durations = {f.name: f.duration_s for f in spec.families}
     by: dict[str, list[dict[str, Any]]] = {lab: [] for lab in labels}
@@ -826,6 +835,7 @@ def tune(
     families: Sequence[str] | None = None,
     weights: ObjectiveWeights | None = None,
     progress: bool = True,
+    stacked: bool = True,
 ) -> TuneResult:
     """Tune ``space`` by CMA-ES (ask/tell) on the ``train`` split (module docstring).
 
@@ -838,6 +848,9 @@ def tune(
         CMA-ES's random seed (> 0).
     patience : int
         Validation checks without improvement before stopping early.
+    stacked : bool
+        Simulate a generation's candidates together (the default; see :func:`_scores`);
+        False runs one batch per candidate, the reference path (same history).
 
     Raises
     ------
@@ -874,7 +887,14 @@ def tune(
         opts["popsize"] = popsize
     es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
     ex = parse_executor(executor, workers=workers) if isinstance(executor, str) else executor
-    common = {"executor": ex, "plant": plant, "dropout": dropout, "families": families, "weights": w}
+    common = {
+        "executor": ex,
+        "plant": plant,
+        "dropout": dropout,
+        "families": families,
+        "weights": w,
+        "stacked": stacked,
+    }
     t0 = time.perf_counter()
     history: list[dict[str, Any]] = []
     bound = space.max_table_error_pct if isinstance(space, FuzzySpace) else None
