@@ -29,7 +29,7 @@ from tests.fuzzytrack.analysis.test_tuning import _spec as toy_spec
 
 def _candidates(n: int) -> dict[str, Any]:
     """``n`` rule-base candidates as tuning makes them (fixed-point tables, fitted by 'sample': quick)."""
-    space = FuzzySpace(load(default_rules_path()), method="sample")  # type: ignore[arg-type]
+    space = FuzzySpace(load(default_rules_path()), method="sample", max_table_error_pct=None)  # type: ignore[arg-type]
     x0 = space.encode()
     rng = np.random.default_rng(5)
     xs = [x0] + [np.clip(x0 + 0.15 * rng.standard_normal(x0.shape), 0, 1) for _ in range(n - 1)]
@@ -89,7 +89,7 @@ def test_tuning_history_is_the_same_stacked_or_not_and_on_dask(tmp_path: Path) -
     from fuzzytrack.analysis.tuning import tune
 
     spec = load_spec(toy_spec(tmp_path))
-    space = FuzzySpace(load(default_rules_path()), method="sample")  # type: ignore[arg-type]
+    space = FuzzySpace(load(default_rules_path()), method="sample", max_table_error_pct=None)  # type: ignore[arg-type]
     kw: dict[str, Any] = {
         "budget": 9,
         "popsize": 4,
@@ -112,7 +112,7 @@ def test_tuning_history_is_the_same_stacked_or_not_and_on_dask(tmp_path: Path) -
         address = cluster.scheduler_address.removeprefix("tcp://")
         argv = ["tune", str(default_rules_path()), "--spec", str(toy_spec(tmp_path)), "--out", str(out),
                 "--budget", "9", "--popsize", "4", "--train-seeds", "2", "--validation-seeds", "2",
-                "--sigma0", "0.2", "--fit", "sample", "--quiet",
+                "--sigma0", "0.2", "--fit", "sample", "--max-table-error", "none", "--quiet",
                 "--executor", f"dask://{address}"]  # fmt: skip
         assert main(argv) == 0
     with (out / "history.csv").open() as fh:
