@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from codegen.grid import Axis, Grid
+from codegen.tables import TableSet
 from fuzzytrack.pic.gpsim import GpsimScript, run_gpsim
 from fuzzytrack.pic.toolchain import FIRMWARE_DIR
 
@@ -25,16 +27,18 @@ TABLES = FIRMWARE_DIR / "generated"
 PORTS = {"16f877a": "-mpic14", "18f4550": "-mpic16"}
 
 
-def _model_checksum() -> tuple[int, int]:
+def _model_checksum(tables: TableSet | None = None) -> tuple[int, int]:
+    """Fletcher-16 of the model's codes: of ``tables``, or of the committed tables' rule file and grid."""
     import fuzzy
     from codegen.grid import parse_grid
     from codegen.tables import build_tables
 
-    head = (TABLES / "fuzzy_tables.c").read_text(encoding="utf-8").split("*/")[0]
-    rules = re.search(r"Rule file: (\S+)", head)
-    grid = re.search(r"Grid: (\S+),", head)
-    assert rules is not None and grid is not None, "banner without rule file or grid"
-    tables = build_tables(fuzzy.load(FIRMWARE_DIR.parent / rules.group(1)), parse_grid(grid.group(1)))
+    if tables is None:
+        head = (TABLES / "fuzzy_tables.c").read_text(encoding="utf-8").split("*/")[0]
+        rules = re.search(r"Rule file: (\S+)", head)
+        grid = re.search(r"Grid: (\S+),", head)
+        assert rules is not None and grid is not None, "banner without rule file or grid"
+        tables = build_tables(fuzzy.load(FIRMWARE_DIR.parent / rules.group(1)), parse_grid(grid.group(1)))
     codes = tables.all_codes()
     names = [o.name for o in tables.quant.outputs]
     stream = np.stack([codes[n] for n in names], axis=-1).astype(np.int64).ravel() & 0xFF
@@ -45,16 +49,15 @@ def _model_checksum() -> tuple[int, int]:
     return s1, s2
 
 
-@pytest.mark.toolchain
-@pytest.mark.parametrize("target", sorted(PORTS))
-def test_pic_fis_eval_q_equals_model_on_every_input(target: str, pic_toolchain: Path, tmp_path: Path) -> None:
+def _pic_checksum(target: str, pic_toolchain: Path, tables_dir: Path, tmp_path: Path) -> tuple[int, int]:
+    """Build fis_sum_pic.c with the tables in ``tables_dir`` and run it in gpsim: its checksum."""
     sdcc = str(pic_toolchain / "bin" / "sdcc")
     arch = [PORTS[target], f"-p{target}", "--use-non-free", "--std-c99"]
-    inc = [f"-I{TABLES}", f"-I{FIRMWARE_DIR / 'hal' / 'pic'}", f"-I{FIRMWARE_DIR / 'src'}"]
+    inc = [f"-I{tables_dir}", f"-I{FIRMWARE_DIR / 'hal' / 'pic'}", f"-I{FIRMWARE_DIR / 'src'}"]
     inc.append(f"-I{FIRMWARE_DIR / 'include'}")
     fis_flags = ["-DFIS_EVAL_Q_ONLY", "--include", str(FIRMWARE_DIR / "hal" / "pic" / "pic_fis_ram.h")]
     steps = [
-        [sdcc, *arch, *fis_flags, *inc, "-c", str(TABLES / "fuzzy_tables.c"), "-o", "ft.o"],
+        [sdcc, *arch, *fis_flags, *inc, "-c", str(tables_dir / "fuzzy_tables.c"), "-o", "ft.o"],
         [sdcc, *arch, *inc, "-c", str(FIRMWARE_DIR / "tests" / "fis_sum_pic.c"), "-o", "sum.o"],
         [sdcc, *arch[:3], "-o", "sum.hex", "sum.o", "ft.o"],
     ]
@@ -65,5 +68,36 @@ def test_pic_fis_eval_q_equals_model_on_every_input(target: str, pic_toolchain: 
     out = run_gpsim(tmp_path / "sum.cod", script, timeout_s=600)
     got = {m.group(1): int(m.group(2), 16) for m in re.finditer(r"_(sum_\w+) = 0x([0-9A-Fa-f]+)", out)}
     assert set(got) == {"sum_a", "sum_ah", "sum_b", "sum_bh"}, out[-1500:]
-    s1, s2 = _model_checksum()
-    assert (got["sum_ah"] << 8 | got["sum_a"], got["sum_bh"] << 8 | got["sum_b"]) == (s1, s2)
+    return got["sum_ah"] << 8 | got["sum_a"], got["sum_bh"] << 8 | got["sum_b"]
+
+
+@pytest.mark.toolchain
+@pytest.mark.parametrize("target", sorted(PORTS))
+def test_pic_fis_eval_q_equals_model_on_every_input(target: str, pic_toolchain: Path, tmp_path: Path) -> None:
+    assert _pic_checksum(target, pic_toolchain, TABLES, tmp_path) == _model_checksum()
+
+
+#: Other grids than the committed 17x17: the pic14 assembly with another row stride and
+#: non-uniform cells, and on the PIC18 the C with per-row assembly (the whole-assembly
+#: fis_eval_q is for 17-node axes only).
+OTHER_GRIDS = {
+    "33x33": Grid.uniform(33, 33),
+    "blocks_x17": Grid((Axis.from_block_shifts([5, 4, 3, 2, 2, 3, 4, 5]), Axis.uniform(17))),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.toolchain
+@pytest.mark.parametrize("grid", sorted(OTHER_GRIDS))
+@pytest.mark.parametrize("target", sorted(PORTS))
+def test_pic_fis_eval_q_equals_model_on_other_grids(
+    target: str, grid: str, pic_toolchain: Path, tmp_path: Path, repo_root: Path
+) -> None:
+    from codegen.generate import generate
+
+    tables_dir = tmp_path / "tables"
+    gen = generate(
+        repo_root / "fuzzy" / "data" / "ball_follow.fis", tables_dir, grid=OTHER_GRIDS[grid], progress=False
+    )
+    got = _pic_checksum(target, pic_toolchain, tables_dir, tmp_path)
+    assert got == _model_checksum(gen.tables)
