@@ -9,8 +9,10 @@ place: the decision is the paper's search command ``'P'`` with the search rates 
 :class:`fuzzy.CommandRates` (``(0.3, -0.3)`` by default), without consulting the rule
 base.  That is the only case with a letter, so a log shows when the robot searched.
 
-Where this differs from the crisp baseline on purpose (the default rule base,
-``fuzzy/data/ball_follow.fis``):
+Where this differs from the crisp baseline on purpose (the hand-written rule base,
+``fuzzy/data/ball_follow_hand.fis``; the default ``fuzzy/data/ball_follow.fis`` is it
+with the output sets' positions tuned, so its rates differ by a few hundredths, e.g.
+0.012 instead of exactly 0 on the 'near' plateau):
 
 * boxes below 10 px with a ball found count as a far ball (drive toward it), not as
   search — the vision pipeline reports no ball for circles below its minimum radius;

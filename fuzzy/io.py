@@ -36,6 +36,7 @@ __all__ = [
     "convert",
     "default_rules_path",
     "dumps",
+    "hand_rules_path",
     "leading_comments",
     "load",
     "loads",
@@ -49,8 +50,21 @@ FORMATS: Final[tuple[str, ...]] = (".fis", ".fcl", ".fll")
 
 
 def default_rules_path() -> Path:
-    """The packaged default rule base of the ball follower (``fuzzy/data/ball_follow.fis``)."""
+    """The packaged default rule base of the ball follower (``fuzzy/data/ball_follow.fis``).
+
+    Since issue 15 it is the hand-written one (:func:`hand_rules_path`) with its output
+    sets tuned by ``fuzzytrack tune`` (its comment block records how).
+    """
     return Path(__file__).resolve().parent / "data" / "ball_follow.fis"
+
+
+def hand_rules_path() -> Path:
+    """The hand-written rule base the default was tuned from (``fuzzy/data/ball_follow_hand.fis``).
+
+    ``--rules fuzzy/data/ball_follow_hand.fis`` runs it; ``fuzzy/data/ball_follow_skfuzzy.py``
+    is the same rule base in scikit-fuzzy's API.
+    """
+    return Path(__file__).resolve().parent / "data" / "ball_follow_hand.fis"
 
 
 def _readers() -> dict[str, Callable[[str, str | Path], FuzzySystem]]:

@@ -58,6 +58,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
         "fuzzytrack/_firmware/generated/fuzzy_tables.c",
         "fuzzytrack/_notebooks/03_compare_crisp_fuzzy.ipynb",
         "fuzzy/data/ball_follow.fis",
+        "fuzzy/data/ball_follow_hand.fis",
         "vision/data/ball_model.json",
         "fuzzytrack/sim/data/scenarios.json",
     ):

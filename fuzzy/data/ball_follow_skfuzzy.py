@@ -1,4 +1,4 @@
-"""The packaged ball-following rule base (``ball_follow.fis``) written in scikit-fuzzy's API.
+"""The hand-written ball-following rule base (``ball_follow_hand.fis``) in scikit-fuzzy's API.
 
 This is how a scikit-fuzzy user writes a rule base: Antecedents and Consequents on
 sampled universes, membership functions from ``skfuzzy``, ``Rule`` objects combined into

@@ -197,7 +197,7 @@ def test_candidates_whose_tables_miss_the_bound_are_rejected(tmp_path: Path) -> 
     spec = load_spec(_spec(tmp_path))
     common = {"budget": 11, "popsize": 5, "train_seeds": 2, "validation_seeds": 2, "sigma0": 0.2,
               "executor": "local", "workers": 1, "progress": False}  # fmt: skip
-    # The sample fit's own tables of the shipped rule base: 1.57 % at 17x17.
+    # The sample fit of the shipped rule base misses 1 % at 17x17 (1.6 %, plain bilinear).
     free = tune(FuzzySpace(SYSTEM, symmetric=True, method="sample", max_table_error_pct=None), spec, **common)  # type: ignore[arg-type]
     assert free.rejected == 0 and free.train_best < free.train_initial
     unbounded_error = check_table(
@@ -326,3 +326,27 @@ def test_same_tuning_on_a_dask_localcluster(tmp_path: Path) -> None:
         json.loads((tmp_path / "inline" / "tuned.json").read_text())["rates"]
         == json.loads((tmp_path / "dask" / "tuned.json").read_text())["rates"]
     )
+
+
+def test_shipped_default_is_the_tuned_rule_base_within_the_table_bound(repo_root: Path) -> None:
+    """Issue 15 item 5: the default is the hand-written one tuned (won on validation); tables <= 1 %."""
+    import hashlib
+
+    from fuzzy.io import hand_rules_path
+
+    prov = read_provenance(default_rules_path())
+    start, tuned = (float(v) for v in prov["validation objective"].replace("start ", "").split(", tuned "))
+    assert tuned < start  # it won on the validation split
+    assert "max_table_error_pct=1.0" in prov["settings"] and "grid=17x17" in prov["settings"]
+    assert "symmetric=True" in prov["settings"] and "through=fuzzy-fixed" in prov["settings"]
+    # The committed firmware tables are the default's, within codegen's bound.
+    report = json.loads((repo_root / "firmware" / "generated" / "report.json").read_text())
+    assert report["rules"]["sha256"] == hashlib.sha256(default_rules_path().read_bytes()).hexdigest()
+    assert report["grid"] == "17x17" and max(o["max_error_pct"] for o in report["outputs"].values()) <= 1.0
+    # The hand-written one is kept beside it, and the default lies in its tuning space.
+    hand = load(hand_rules_path())
+    assert not read_provenance(hand_rules_path())
+    default = load(default_rules_path())
+    assert [v.terms for v in default.inputs] == [v.terms for v in hand.inputs]
+    assert default.rules == hand.rules
+    assert [v.terms for v in default.outputs] != [v.terms for v in hand.outputs]

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from fuzzy import default_rules_path, load
+from fuzzy.io import hand_rules_path
 from fuzzytrack.cli import main
 
 SKFUZZY_BALL = default_rules_path().with_name("ball_follow_skfuzzy.py")
@@ -126,9 +127,14 @@ def test_decide_with_the_skfuzzy_ball_follower(capsys: pytest.CaptureFixture[str
         == 0
     )
     ours = json.loads(capsys.readouterr().out)
-    assert main(["decide", "--controller", "fuzzy", "--x-offset", "-200", "--box-size", "60"]) == 0
+    hand = str(hand_rules_path())
+    assert (
+        main(["decide", "--controller", "fuzzy", "--rules", hand, "--x-offset", "-200", "--box-size", "60"])
+        == 0
+    )
     packaged = json.loads(capsys.readouterr().out)
-    # the same rule base; only the output integration differs (scikit-fuzzy's exact one)
+    # the same rule base as the hand-written .fis (the default is it tuned); only the output
+    # integration differs (scikit-fuzzy's exact one)
     for k in ("left_rate", "right_rate"):
         assert abs(ours[k] - packaged[k]) < 2e-3
     assert ours["left_rate"] < ours["right_rate"]  # the ball is to the left: turn left
