@@ -49,6 +49,11 @@ class LineErrors:
         return lambda expected, got: self(line, expected, got)
 
 
+def cut(text: str, n: int = 40) -> str:
+    """``text`` cut to ``n`` characters for an ``expected ...`` phrase (names from a file can be long)."""
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
 def read_rule_text(path: str | Path) -> tuple[str, Path]:
     """The text of a rule file and its path; undecodable bytes become U+FFFD.
 

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Final, Literal
 
 from fuzzy.defuzz import MAX_RESOLUTION, Defuzzifier
-from fuzzy.io_base import LineErrors, build_system, read_rule_text, write_rule_text
+from fuzzy.io_base import LineErrors, build_system, cut, read_rule_text, write_rule_text
 from fuzzy.io_text import (
     FL_TERMS,
     fl_block,
@@ -522,7 +522,7 @@ def _term(stmt: str, no: int, error: LineErrors, jfl: bool) -> tuple[Term, tuple
         try:
             values = [num(v) for v in parts[1:]]
         except ValueError:
-            raise error(no, f"numeric parameters for {shape}", body) from None
+            raise error(no, f"numeric parameters for {cut(shape)}", body) from None
         if len(values) != count:
             raise error(no, f"{count} parameters for {shape}", body)
         try:
@@ -536,7 +536,7 @@ def _term(stmt: str, no: int, error: LineErrors, jfl: bool) -> tuple[Term, tuple
     try:
         values = [num(v) for v in parts[1:]]
     except ValueError:
-        raise error(no, f"numeric parameters for {parts[0]}", body) from None
+        raise error(no, f"numeric parameters for {cut(parts[0])}", body) from None
     term = fl_term(tname, parts[0], values, error.at(no))
     support = (values[0], values[-1]) if parts[0] in ("Triangle", "Trapezoid") else None
     return term, support

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Final
 
 from fuzzy.defuzz import MAX_RESOLUTION, Defuzzifier
-from fuzzy.io_base import LineErrors, build_system, check_unique_names, read_rule_text, write_rule_text
+from fuzzy.io_base import LineErrors, build_system, check_unique_names, cut, read_rule_text, write_rule_text
 from fuzzy.io_text import (
     FL_SNORMS,
     FL_TNORMS,
@@ -122,7 +122,7 @@ def loads_fll(text: str, *, file: str | Path = "<string>") -> FuzzySystem:
             try:
                 values = [num(v) for v in parts[2:]]
             except ValueError:
-                raise error(no, f"numeric parameters for {ttype}", " ".join(parts[2:])) from None
+                raise error(no, f"numeric parameters for {cut(ttype)}", " ".join(parts[2:])) from None
             current.terms.append(fl_term(tname, ttype, values, at(no)))
         elif key == "rule":
             if current.kind != "RuleBlock":

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from fuzzy import FuzzyController, default_rules_path, load
+from fuzzy.io import hand_rules_path
 from fuzzytrack.cli import main
 
 RULES = str(default_rules_path())
@@ -101,7 +102,11 @@ def test_eval_errors(args: list[str], message: str, capsys: pytest.CaptureFixtur
 
 
 def test_decide_fuzzy(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["decide", "--controller", "fuzzy", "--x-offset", "0", "--box-size", "150"]) == 0
+    hand = str(hand_rules_path())  # the hand-written design: exactly 0 on the 'near' plateau
+    assert (
+        main(["decide", "--controller", "fuzzy", "--rules", hand, "--x-offset", "0", "--box-size", "150"])
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["controller"] == "fuzzy" and out["command"] is None
     assert out["left_rate"] == pytest.approx(0.0, abs=1e-9) and out["right_rate"] == pytest.approx(

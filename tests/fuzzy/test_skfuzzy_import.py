@@ -17,8 +17,9 @@ import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
 from codegen import build_tables, parse_grid
-from fuzzy import default_rules_path, from_skfuzzy, load
+from fuzzy import from_skfuzzy, load
 from fuzzy.defuzz import INTEGRAL_METHODS
+from fuzzy.io import hand_rules_path
 from fuzzy.skfuzzy_bridge import simulate, to_skfuzzy
 from fuzzy.skfuzzy_import import ShapeWarning, recognise_term
 from tests.tolerances import SKFUZZY_GAUSS_INTERP_TOL, SKFUZZY_IMPORT_REL_TOL
@@ -201,8 +202,11 @@ def test_gaussian_inputs_agree_within_the_interpolation_bound_and_warnings_name_
 
 
 @pytest.mark.slow
-def test_default_rules_through_skfuzzy_and_back_give_the_same_pic_tables() -> None:
-    system = load(default_rules_path())
+def test_hand_written_rules_through_skfuzzy_and_back_give_the_same_pic_tables() -> None:
+    # The hand-written rule base: its vertices lie on scikit-fuzzy's sampled universes (every
+    # pixel, 101 output points). The tuned default's output vertices do not (-0.7247...), and
+    # a sampled universe cannot hold them.
+    system = load(hand_rules_path())
     back = from_skfuzzy(to_skfuzzy(system), name=system.name)
     assert back.input_names == system.input_names and back.output_names == system.output_names
     assert [len(b.rules) for b in back.blocks] == [25]

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fuzzy.io import default_rules_path, load
+from fuzzy.io import default_rules_path, hand_rules_path, load
 from fuzzy.io_fis import read_fis
 from fuzzytrack.analysis.tuning import (
     REJECTED_OBJECTIVE,
@@ -29,6 +29,7 @@ from fuzzytrack.sim.families import load_spec
 from tests.tolerances import FUZZY_EXACT_TOL
 
 SYSTEM = load(default_rules_path())
+HAND = load(hand_rules_path())
 
 OPTIONS = [
     {},
@@ -197,14 +198,14 @@ def test_candidates_whose_tables_miss_the_bound_are_rejected(tmp_path: Path) -> 
     spec = load_spec(_spec(tmp_path))
     common = {"budget": 11, "popsize": 5, "train_seeds": 2, "validation_seeds": 2, "sigma0": 0.2,
               "executor": "local", "workers": 1, "progress": False}  # fmt: skip
-    # The sample fit of the shipped rule base misses 1 % at 17x17 (1.6 %, plain bilinear).
-    free = tune(FuzzySpace(SYSTEM, symmetric=True, method="sample", max_table_error_pct=None), spec, **common)  # type: ignore[arg-type]
+    # The sample fit of the hand-written rule base misses 1 % at 17x17 (1.57 %).
+    free = tune(FuzzySpace(HAND, symmetric=True, method="sample", max_table_error_pct=None), spec, **common)  # type: ignore[arg-type]
     assert free.rejected == 0 and free.train_best < free.train_initial
     unbounded_error = check_table(
-        FuzzySpace(SYSTEM, symmetric=True, method="sample").factory(free.x)
+        FuzzySpace(HAND, symmetric=True, method="sample").factory(free.x)
     ).max_error_pct
     assert unbounded_error > 2.0  # what tuning without the bound ships
-    bounded_space = FuzzySpace(SYSTEM, symmetric=True, method="sample", max_table_error_pct=2.0)
+    bounded_space = FuzzySpace(HAND, symmetric=True, method="sample", max_table_error_pct=2.0)
     res = tune(bounded_space, spec, **common)  # type: ignore[arg-type]
     assert res.rejected >= 1 and sum(int(h["rejected"]) for h in res.history) == res.rejected
     assert res.table_error_pct <= 2.0
@@ -216,8 +217,10 @@ def test_candidates_whose_tables_miss_the_bound_are_rejected(tmp_path: Path) -> 
         if h["rejected"] == common["popsize"]
     )
     # A start whose own tables miss the bound is a one-line error naming the file.
-    with pytest.raises(ValueError, match=r"ball_follow\.fis: the starting rule base's own tables miss") as e:
-        tune(FuzzySpace(SYSTEM, symmetric=True, method="sample"), spec, **common)  # type: ignore[arg-type]
+    with pytest.raises(
+        ValueError, match=r"ball_follow_hand\.fis: the starting rule base's own tables miss"
+    ) as e:
+        tune(FuzzySpace(HAND, symmetric=True, method="sample"), spec, **common)  # type: ignore[arg-type]
     assert "\n" not in str(e.value)
 
 
