@@ -24,7 +24,7 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOK_DIR = REPO / "notebooks"
-#: Per-cell limit; all three notebooks together take well under the 3 minutes CI allows.
+#: Per-cell limit; all four notebooks together take well under the 3 minutes CI allows.
 CELL_TIMEOUT_S = 120
 
 #: Lines of a cell's text output that mean something went wrong without raising.
@@ -113,8 +113,8 @@ def _all_text(nb: Any) -> str:
 def test_shared_cells_skip_exactly_when_absent(executed: dict[str, Any], name: str) -> None:
     text = _all_text(executed[name])
     skipped = "skipped: needs the shared" in text
-    if name == "02_generate_pic_tables.ipynb":
-        assert not skipped  # needs no shared material
+    if name in ("02_generate_pic_tables.ipynb", "04_tune_rules.ipynb"):
+        assert not skipped  # need no shared material
     else:
         assert skipped == (shared_root() is None), text[-2000:]
 
@@ -167,6 +167,25 @@ def test_comparison_writes_report_and_logs(executed: dict[str, Any]) -> None:
     assert len(logs) >= 2
     track_log = out / "track-video.jsonl"
     assert track_log.is_file() == (shared_root() is not None)
+
+
+@pytest.mark.slow
+def test_tune_rules_writes_a_tuned_rule_base_and_judges_it(executed: dict[str, Any]) -> None:
+    import fuzzy
+    from fuzzytrack.analysis.tuning import read_provenance
+
+    out = executed["_out"] / "04_tune_rules"
+    tuned = out / "tuned.fis"
+    system = fuzzy.load(tuned)  # a standard .fis that loads
+    assert [v.name for v in system.inputs] == ["x_offset_px", "box_size_px"]
+    prov = read_provenance(tuned)
+    start, best = (float(v) for v in re.findall(r"\d+\.\d+", prov["train objective"]))
+    assert best <= start  # the best on train so far includes the start
+    assert (out / "convergence.png").stat().st_size > 5_000
+    text = _all_text(executed["04_tune_rules.ipynb"])
+    assert re.search(
+        r"On \d+ test runs (no difference in the objective is detectable|the tuned rule base is)", text
+    )
 
 
 # ---------------------------------------------------------------------------- fuzzytrack notebooks

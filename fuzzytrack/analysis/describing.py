@@ -503,7 +503,8 @@ class PredictedCycle:
 class LimitCyclePrediction:
     """Describing-function prediction for one controller (amplitude in px, frequency in Hz; NaN if none).
 
-    ``amplitude_px``/``frequency_hz`` are the largest stable cycle's; ``cycles`` every
+    ``amplitude_px``/``frequency_hz`` are the largest stable cycle's; ``intersections`` the
+    solutions' ``(A, w)`` (px in the linear model's coordinate, rad/s); ``cycles`` every
     solution found (:func:`harmonic_balance`; the dead-time model's :func:`predict_limit_cycle`
     reports its intersections there, the larger one stable).  ``gain_margin`` is ``1 / max_A
     |N(A, w180) H(j w180)|`` along the phase crossover ``w180(A)``: the factor by which the
@@ -737,7 +738,7 @@ def harmonic_balance(
     )
     stable = [c for c in cycles if c.stable]
     margin = _phase_crossover_margin(loop)
-    inter = tuple((c.amplitude_px, 2 * math.pi * c.frequency_hz) for c in cycles)
+    inter = tuple(sorted(found))  # (A, w) in the model's coordinate, rad/s
     if stable:
         best = stable[-1]
         return LimitCyclePrediction(
@@ -953,6 +954,7 @@ class LimitCycleAnalysis:
     distance_m: float
     box_size_px: float
     slew_per_s: float = math.nan
+    dt_s: float = 1.0 / 30.0
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -1094,9 +1096,10 @@ class LimitCycleAnalysis:
             "",
             "At M = " + ", ".join(f"{m:g}" for m in hits) + " a simulation stays on a cycle that Loeb's "
             "(continuous-time) criterion calls unstable: the fully rate-limited one, whose wheels never "
-            "reach "
-            "M. The 30 Hz loop switches only at frames, which locks that cycle's period to a whole number of "
-            "frames; the describing function's stability verdict does not carry over to it.",
+            f"reach M. The loop switches only at frames (every {1000 * self.dt_s:.0f} ms), which can lock "
+            "that cycle's period to a whole number of frames; the describing function's stability verdict "
+            "is for continuous time (README, describing functions: with a 120 Hz camera and the same dead "
+            "time the simulation leaves this cycle for the stable one).",
         ]
 
     def plot(self, path: str | Path) -> Path:
@@ -1281,4 +1284,4 @@ def analyse_yaw_loop(
             nl, drive_model, name=str(c.name), turn_rate=m, camera=CameraMap.of(cfg, distance_m=dist)
         )
         driving.append((p, _oscillation(run, win, str(c.name), m, -15.0)))
-    return LimitCycleAnalysis(preds, sims, points, driving, distance_m, box_size_px, slew)
+    return LimitCycleAnalysis(preds, sims, points, driving, distance_m, box_size_px, slew, cfg.dt_s)

@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "virtual_robot",
     "compare",
     "demo",
+    "describe",
     "experiment",
     "tune",
     "codegen",

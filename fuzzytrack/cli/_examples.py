@@ -25,6 +25,7 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "virtual-robot": ("fuzzytrack virtual-robot --link /tmp/robot --duration 60",),
     "compare": ("fuzzytrack compare fuzzytrack-demo/runs/*.jsonl --out compare-report",),
     "demo": ("fuzzytrack demo --out fuzzytrack-demo --scenario crossing --quiet",),
+    "describe": ("fuzzytrack describe --out describe --turn-rates 0.2:1.0:0.1 --controller fuzzy",),
     "codegen": ("fuzzytrack codegen fuzzy/data/ball_follow.fis --grid 17x17 --out tables --plot",),
     "firmware": ("fuzzytrack firmware build --target 16f877a",),
     "firmware build": ("fuzzytrack firmware build --target 16f877a --json",),

@@ -35,6 +35,7 @@ NOTEBOOK_NAMES: tuple[str, ...] = (
     "01_design_rules.ipynb",
     "02_generate_pic_tables.ipynb",
     "03_compare_crisp_fuzzy.ipynb",
+    "04_tune_rules.ipynb",
 )
 
 

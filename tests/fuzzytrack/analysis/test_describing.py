@@ -238,3 +238,16 @@ def test_sweep_predictions_within_target_of_simulation(tmp_path: object) -> None
 
     png = a.plot(Path(str(tmp_path)) / "describing.png")
     assert png.stat().st_size > 10_000
+
+
+def test_a_cycle_beyond_the_frame_keeps_finite_model_intersections() -> None:
+    # Through the camera map a cycle wider than the view has no image amplitude (inf); the
+    # intersections stay in the linear model's coordinate (notebook 03 draws them as -1/N(A)).
+    cfg = SimConfig()
+    model = yaw_loop_model(cfg, turn_rate=0.0, ramp_change=0.0)
+    cam = CameraMap.of(cfg, distance_m=2.0)
+    p = harmonic_balance(_yaw_relay(1.0, 70.0, RHO), model, name="crisp", turn_rate=1.0, camera=cam)
+    assert p.cycles[-1].amplitude_px == math.inf and p.cycles[-1].stable
+    assert p.limit_cycle and p.amplitude_px == math.inf
+    assert all(math.isfinite(a) and a > 70 for a, _ in p.intersections)
+    assert len(p.intersections) == len(p.cycles)
