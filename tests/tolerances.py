@@ -127,6 +127,14 @@ GPSIM_LOOP_FRAME_STEPS = 1
 # ramp tick later, see README "Firmware in the loop").
 GPSIM_LOOP_TOTAL_STEPS = 8
 
+# The tracking loop against the hex in gpsim (tests/fuzzytrack/robot/test_track.py): a status
+# reply needs about 11 ms of simulated line time (the command byte, the chip's update, 9 bytes
+# at 9600 baud), at most two of the virtual robot's 20 ms steps; with two busy loops beside
+# the suite (load ~13 on 2 cores) gpsim ran at 0.18-0.25x real time (a 20 ms step took 45-160
+# ms of wall time), so a reply took up to ~0.3 s, at the link's default 0.32 s. Ten times the
+# default: late is fine, lost is a failure.
+GPSIM_TRACK_ACK_TIMEOUT_S = 3.2
+
 #: The rate-limited describing function is closed-form per piece: against the relay,
 #: dead-zone relay and fully rate-limited closed forms it agrees to rounding.
 DF_CLOSED_FORM_TOL = 1e-9

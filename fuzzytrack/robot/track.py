@@ -345,7 +345,10 @@ def run_track(
         Pace a recorded source by its timestamps (a video plays at its own frame rate);
         the wait is outside the timed loop. A camera paces itself.
     stop_tries : int
-        Stop commands sent (each waiting up to ``ack_wait_s``) until one is confirmed.
+        Stop commands sent until one is confirmed, each waiting up to the link's
+        ``ack_timeout_s``: a stop is unconfirmed only when its reply is lost by the link's
+        own measure, not merely later than a frame (sending ``S`` again while the first
+        reply is still on its way counts a confirmed stop as a failure on a slow robot).
     stderr : text stream or None
         Where the source failure is reported.
 
@@ -510,7 +513,11 @@ def run_track(
                 signal.signal(signum, signal.SIG_IGN)
             if link is not None:
                 motors_stopped = _stop_motors(
-                    link, tries=stop_tries, wait_s=max(wait_s, 0.05), legacy=mode == "legacy", seq=seq
+                    link,
+                    tries=stop_tries,
+                    wait_s=max(wait_s, link.ack_timeout_s),
+                    legacy=mode == "legacy",
+                    seq=seq,
                 )
                 link.drain(link.ack_timeout_s)
             writer.event(

@@ -15,6 +15,16 @@ as on the real cable (a 9-byte reply takes 9.4 ms) and the chip sees the gaps be
 bytes that its gap rule (PROTOCOL.md) looks at.  The gpsim back end models its UART
 itself, so it is served without this.
 
+The firmware's clock follows the wall clock: each pass advances it by the wall time since
+the last.  A back end slower than real time (gpsim on a loaded machine runs at 0.3-1.3x)
+would then take ever longer steps, each covering the wall time the previous one took
+(measured at load 11 on 2 cores: 60 ms of simulated time per step growing to 981 ms within
+a second, the host's bytes waiting behind each step, so 28 of 53 messages went unanswered).
+So a pass advances at most ``max_lag_s`` of simulated time and the rest is given up: the
+chip's clock slips behind the wall clock (counted in :attr:`VirtualRobot.slipped_s`) and a
+reply never waits longer than one bounded step.  Timing inside the chip (its UART, the
+bytes' spacing as delivered, its watchdog) stays in simulated time.
+
 ``link_path`` makes a symlink to the current slave device; :meth:`VirtualRobot.reopen`
 closes the pty and opens a fresh one behind the same symlink, which is how tests pull
 the cable out and plug it back in.
@@ -52,6 +62,13 @@ class VirtualRobot:
         Emulate a UART line at this baud rate (8N1: 10 bits a byte) in both directions;
         None delivers bytes as they come. ``'auto'``: 9600, except for a back end that
         models its UART itself (gpsim).
+    max_lag_s : float, None or 'auto'
+        Most simulated time one pass advances the firmware; when the wall clock has run
+        further ahead, the firmware's clock slips (see the module docstring).  None: the
+        firmware always catches up with the wall clock.  ``'auto'``: 20 ms (about two
+        status replies' byte time at 9600 baud) for gpsim; None for the host build, which
+        runs thousands of times faster than real time, so that its simulated time (e.g.
+        the 500 ms watchdog) stays the wall clock's.
 
     Examples
     --------
@@ -66,6 +83,7 @@ class VirtualRobot:
         link_path: str | Path | None = None,
         poll_s: float = 0.002,
         line_baud: int | Literal["auto"] | None = "auto",
+        max_lag_s: float | Literal["auto"] | None = "auto",
     ) -> None:
         self.backend = backend
         self.link_path = Path(link_path) if link_path is not None else None
@@ -76,6 +94,14 @@ class VirtualRobot:
             raise ValueError(f"line_baud must be positive, got {line_baud}")
         #: The emulated line's baud rate (None: no line timing).
         self.line_baud: int | None = line_baud
+        if max_lag_s == "auto":
+            max_lag_s = 0.02 if backend.name == "gpsim" else None
+        if max_lag_s is not None and not max_lag_s > 0:
+            raise ValueError(f"max_lag_s must be positive, got {max_lag_s}")
+        #: Most simulated seconds one pass advances the firmware (None: no limit).
+        self.max_lag_s: float | None = max_lag_s
+        #: Simulated seconds given up so far because the back end was slower than real time.
+        self.slipped_s = 0.0
         self._rx_line: deque[tuple[float, int]] = deque()
         self._tx_line: deque[tuple[float, int]] = deque()
         self._lock = threading.Lock()
@@ -215,6 +241,7 @@ class VirtualRobot:
         hz = self.backend.tick_hz
         # Firmware ticks per byte on the emulated line (0: bytes go through at once).
         byte_ticks = hz * 10 / self.line_baud if self.line_baud is not None else 0.0
+        max_lag = round(self.max_lag_s * hz) if self.max_lag_s is not None else None
         start = time.monotonic()
         done = 0  # firmware ticks run so far
         rx_queue = self._rx_line  # (tick its last bit arrives, byte)
@@ -240,6 +267,13 @@ class VirtualRobot:
             with self._lock:
                 # Wall-clock ticks since start (no time is lost to rounding).
                 now = int((time.monotonic() - start) * hz)
+                if max_lag is not None and now - done > max_lag:
+                    # Behind by more than one bounded step: give the excess up (start moves
+                    # on by it), so the next pass does not try to catch up either.
+                    slip = now - done - max_lag
+                    start += slip / hz
+                    self.slipped_s += slip / hz
+                    now -= slip
                 if data:
                     self.rx_bytes += len(data)
                     for b in data:

@@ -28,6 +28,7 @@ from fuzzytrack.robot.virtual import VirtualRobot
 from fuzzytrack.runlog import FrameRecord, TruncatedRunLogWarning, read_runlog
 from tests.fuzzytrack.chipmodel import crisp_q
 from tests.fuzzytrack.helpers import SyntheticFrame, ball_image, synthetic_frames
+from tests.tolerances import GPSIM_TRACK_ACK_TIMEOUT_S
 from vision import PaperDetector, open_source
 
 VIDEO = "data/video/green-ball-640x480.mp4"
@@ -131,11 +132,19 @@ def _check_fis_on_chip(records: list[FrameRecord]) -> None:
 @pytest.mark.slow
 @pytest.mark.toolchain
 def test_track_against_gpsim_for_a_short_stretch(shared: Path, pic_hex: Path, tmp_path: Path) -> None:
-    """The real hex in gpsim, at 9600 baud in simulated time, keeps up with 24 fps for 48 frames."""
+    """The real hex in gpsim, at 9600 baud in simulated time, answers each of 48 frames at 24 fps.
+
+    gpsim runs below real time on a loaded machine, so a reply may come frames late: every
+    message must be acknowledged (matched by its key, within a generous timeout), none lost,
+    and the stop sent once and confirmed.
+    """
     fw = GpsimFirmware(hex_path=pic_hex)
     source = open_source(shared / VIDEO)
     try:
-        with VirtualRobot(fw) as robot, SerialLink(robot.path, stderr=None) as link:
+        with (
+            VirtualRobot(fw) as robot,
+            SerialLink(robot.path, stderr=None, ack_timeout_s=GPSIM_TRACK_ACK_TIMEOUT_S) as link,
+        ):
             summary = run_track(
                 source,
                 detector=PaperDetector(),
@@ -153,7 +162,15 @@ def test_track_against_gpsim_for_a_short_stretch(shared: Path, pic_hex: Path, tm
     assert len(run.records) == 48 == summary.frames
     assert summary.commands_sent == summary.acked == 49 and summary.link_errors == 0
     assert summary.motors_stopped
-    assert all(r.link is not None and r.link.chip_command == r.command for r in run.records)
+    commands = [r.command for r in run.records]
+    for i, r in enumerate(run.records):
+        assert r.link is not None
+        # The latest reply: this frame's own when it came within the frame, else an earlier
+        # frame's (still on its way, or late) or none yet.
+        if r.link.acked_this_frame:
+            assert r.link.chip_command == r.command, i
+        else:
+            assert r.link.chip_command is None or r.link.chip_command in commands[:i], i
 
 
 # --- faults ------------------------------------------------------------------------------------

@@ -90,6 +90,52 @@ def test_link_over_host_virtual_robot(host_firmware: HostFirmware) -> None:
         assert robot.motors().position_steps[0] > 0 > robot.motors().position_steps[1]
 
 
+class _SlowerThanRealTime:
+    """The host build, computing at half real time: each simulated second costs two of wall time.
+
+    It stands for gpsim on a loaded machine (0.2-0.8x real time measured on 2 cores), with a
+    speed that does not depend on the load: the cost is a sleep, not work.
+    """
+
+    name = "slow-host"
+
+    def __init__(self, fw: HostFirmware, speed: float = 0.5) -> None:
+        self.fw = fw
+        self.tick_hz = fw.tick_hz
+        self.speed = speed
+        self.steps: list[int] = []
+
+    def advance_ticks(self, ticks: int) -> None:
+        self.steps.append(ticks)
+        time.sleep(ticks / self.tick_hz / self.speed)
+        self.fw.advance_ticks(ticks)
+
+    def __getattr__(self, name: str) -> object:  # rx, tx_read, reset, motors, positions, close
+        return getattr(self.fw, name)
+
+
+def test_a_back_end_slower_than_real_time_answers_every_message_in_bounded_steps(
+    host_firmware: HostFirmware,
+) -> None:
+    """Each pass advances at most max_lag_s; the rest slips, so replies stay prompt.
+
+    Before the limit the firmware's clock chased the wall clock: each step covered the wall
+    time the previous one took, so at half speed the steps doubled (2 ms, 4 ms, ... 1 s within
+    a second of serving) and the host's messages waited behind them, lost.
+    """
+    slow = _SlowerThanRealTime(host_firmware)
+    with VirtualRobot(slow, max_lag_s=0.02) as robot, SerialLink(robot.path, stderr=None) as link:
+        for _ in range(25):  # 1 s of a 24 fps camera
+            link.exchange(P.encode_legacy("F"), timeout_s=0.04)
+        link.drain(link.ack_timeout_s)
+        assert link.counters.sent == link.counters.acked == 25
+        assert link.counters.lost == 0 and link.counters.unmatched == 0
+        assert robot.slipped_s > 0.25  # at half speed about half the wall time is given up
+    assert max(slow.steps) <= round(0.02 * slow.tick_hz)
+    with pytest.raises(ValueError, match="max_lag_s must be positive"):
+        VirtualRobot(host_firmware, max_lag_s=0.0)
+
+
 def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
     return subprocess.Popen(
         [FUZZYTRACK, "virtual-robot", *args],
