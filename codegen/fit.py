@@ -57,8 +57,9 @@ class FitSettings:
     integer_steps: int = 1500
 
 
+@functools.lru_cache(maxsize=8)
 def design_matrix(grid: Grid) -> sp.csr_matrix:
-    """Bilinear weights of every code pair on every node.
+    """Bilinear weights of every code pair on every node (cached per grid: do not modify it).
 
     Returns
     -------
@@ -117,8 +118,10 @@ class _NormalEquations:
     which is non-zero for ``|i - i'| <= 1`` and ``|j - j'| <= 1`` only: two small dense
     products per solve (``D`` times the ``wy`` products of the three offsets, then the
     ``wx`` products of the three offsets times that), and ``rhs = Wx^T (D * T) Wy``.
-    The dense system (``n0 n1`` unknowns, same ridge as :func:`_solve`) is solved by
-    Cholesky.  About 10x faster than :func:`_solve` on 17x17, same nodes to ~1e-13.
+    With nodes numbered ``i * n1 + j`` the matrix is banded (half-bandwidth ``n1 + 1``):
+    the system (same ridge as :func:`_solve`) is solved by banded Cholesky
+    (:func:`scipy.linalg.solveh_banded`).  Same nodes as :func:`_solve` to ~1e-12
+    (``tests/codegen/test_fit_normal.py``), a fraction of its time.
     """
 
     def __init__(self, grid: Grid) -> None:
@@ -129,15 +132,20 @@ class _NormalEquations:
         self.wy = self._weights(grid, 1, u)
         self.pxx = self._offset_products(self.wx)  # (256, 3 n0)
         self.pyy = self._offset_products(self.wy)  # (256, 3 n1)
-        # Where block (p, o) of pxx^T @ (D @ pyy) lands in the dense normal matrix.
+        # Where entry (i, j) of block (p, o) of pxx^T @ (D @ pyy), i.e.
+        # A[(i, j), (i + p, j + o)], lands in the upper band storage of solveh_banded:
+        # ab[u + r - c, c] = A[r, c] for r <= c, u = n1 + 1 (only p * n1 + o >= 0).
+        self.u = n1 + 1
         src, dst_r, dst_c = [], [], []
         ii, jj = np.meshgrid(np.arange(n0), np.arange(n1), indexing="ij")
         for pi, p in enumerate((-1, 0, 1)):
             for oi, o in enumerate((-1, 0, 1)):
-                ok = (ii + p >= 0) & (ii + p < n0) & (jj + o >= 0) & (jj + o < n1)
+                if p * n1 + o < 0:
+                    continue
+                ok = (ii + p < n0) & (jj + o >= 0) & (jj + o < n1)
                 i, j = ii[ok], jj[ok]
                 src.append((pi * n0 + i) * (3 * n1) + oi * n1 + j)
-                dst_r.append(i * n1 + j)
+                dst_r.append(np.full_like(i, self.u - (p * n1 + o)))
                 dst_c.append((i + p) * n1 + (j + o))
         self.src = np.concatenate(src)
         self.dst = (np.concatenate(dst_r), np.concatenate(dst_c))
@@ -165,11 +173,11 @@ class _NormalEquations:
         d2 = d.reshape(N_CODES, N_CODES)
         blocks = self.pxx.T @ (d2 @ self.pyy)
         m = self.shape[0] * self.shape[1]
-        a = np.zeros((m, m))
-        a[self.dst] = blocks.ravel()[self.src]
+        ab = np.zeros((self.u + 1, m))
+        ab[self.dst] = blocks.ravel()[self.src]
         rhs = (self.wx.T @ (d2 * t.reshape(N_CODES, N_CODES)) @ self.wy).ravel()
-        a[np.diag_indices(m)] += 1e-12 * float(a.diagonal().max())
-        return np.asarray(sla.solve(a, rhs, assume_a="pos"), dtype=float)
+        ab[self.u] += 1e-12 * float(ab[self.u].max())
+        return np.asarray(sla.solveh_banded(ab, rhs, check_finite=False), dtype=float)
 
 
 @functools.lru_cache(maxsize=8)

@@ -299,7 +299,16 @@ def simulate_batch(
     nb = np.zeros((n, R))
     drop = np.zeros((n, R), dtype=bool)
     state = np.zeros((5, R))
+    # A scenario given several times (one per controller of a stacked batch) is sampled
+    # once: its signals and seeded errors are the same for every copy.
+    first: dict[int, int] = {}
     for i, sc in enumerate(scenarios):
+        j = first.setdefault(id(sc), i) if sensors is None else i
+        if j != i:
+            bx[:, i], by[:, i], vis[:, i], light[:, i] = bx[:, j], by[:, j], vis[:, j], light[:, j]
+            state[:3, i] = state[:3, j]
+            nx[:, i], nb[:, i], drop[:, i] = nx[:, j], nb[:, j], drop[:, j]
+            continue
         bx[:, i], by[:, i] = sc.ball_xy(t)
         vis[:, i] = sc.ball_visible(t)
         light[:, i] = sc.lighting_level(t)
