@@ -554,12 +554,13 @@ def _plot_forest(table: Sequence[Difference], cells: Sequence[tuple[str, str]], 
         ax.invert_yaxis()
         better = "lower" if _LOWER.get(metric, True) else "higher"
         unit = _UNITS.get(metric, "")
-        ax.set_title(f"{metric}" + (f" ({unit})" if unit else "") + f": {better} is better for a", fontsize=9)
+        unit = "share of runs" if metric in _BINARY else unit
+        ax.set_title(f"{metric}" + (f" ({unit})" if unit else "") + f"\n{better} is better for a", fontsize=8)
         ax.grid(axis="x", alpha=0.3)
         if mi == 0:
             ax.legend(loc="best", fontsize=7)
     fig.suptitle("mean paired difference a - b, bootstrap 95 % CI (hollow: no detectable difference, Holm)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.97))  # room for the title above the panels
     with atomic_output(path) as tmp:
         fig.savefig(tmp, dpi=80)
     return path
