@@ -41,6 +41,10 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
         "fuzzytrack experiment run fuzzytrack/sim/data/experiment.toml --out exp --split test --seeds 20",
     ),
     "experiment report": ("fuzzytrack experiment report exp",),
+    "experiment compare": (
+        "fuzzytrack experiment compare default --out cmp --seeds 20 "
+        "--controller crisp-tuned --controller linear",
+    ),
     "tune": (
         "fuzzytrack tune fuzzy/data/ball_follow.fis --spec default --out tuned --budget 100 --symmetric",
     ),

@@ -24,7 +24,8 @@ def register(sub: Any) -> None:
         metavar="RULES",
         nargs="?",
         help=f"{RULES_HELP}; or a linear parameter file (.json, `fuzzytrack tune linear`'s tuned.json: "
-        "the linear controller's law as tables), or 'linear' (its default gains); "
+        "the linear controller's law as tables), or 'linear' (the packaged tuned gains, "
+        "as the `linear` controller); "
         "default: the packaged rule base",
     )
     size = p.add_mutually_exclusive_group()
@@ -66,17 +67,15 @@ def _linear_source(rules: str) -> tuple[Any, Any]:
     """``(LinearSurface, RuleSource)`` for ``linear`` or a linear parameter file; ``(None, None)`` else."""
     if rules != "linear" and not rules.endswith(".json"):
         return None, None
-    import hashlib
+    from pathlib import Path
 
     from codegen.tables import RuleSource
-    from fuzzy.linear import LinearGains, LinearSurface
-    from fuzzytrack.robot.params import load_linear
+    from fuzzy.linear import LinearSurface
+    from fuzzytrack.robot.params import load_linear, packaged_params_path
 
-    if rules == "linear":
-        gains = LinearGains()
-        digest = hashlib.sha256(repr(sorted(gains.as_dict().items())).encode()).hexdigest()
-        return LinearSurface(gains), RuleSource("linear", digest)
-    return LinearSurface(load_linear(rules).gains), RuleSource.of_file(rules)
+    # 'linear' means what the registry's `linear` controller means: the packaged tuned gains.
+    path = packaged_params_path("linear") if rules == "linear" else Path(rules)
+    return LinearSurface(load_linear(path).gains), RuleSource.of_file(path)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -100,3 +100,22 @@ def test_codegen_cli_writes_linear_tables_with_the_parameter_files_provenance(
     assert main(["codegen", str(bad), "--out", str(tmp_path / "b")]) == 1
     err = capsys.readouterr().err
     assert "crisp.json" in err and "not 'linear'" in err and err.count("\n") == 1
+
+
+def test_codegen_linear_means_the_registrys_linear_gains(tmp_path: Path) -> None:
+    """``codegen linear`` fits the gains the ``linear``/``linear-fixed`` controllers use (the packaged
+    tuned ones), not the untuned starting point: one meaning of ``linear`` everywhere."""
+    from fuzzytrack.robot.params import packaged_params_path
+
+    assert main(["codegen", "linear", "--out", str(tmp_path / "word")]) == 0
+    assert main(["codegen", str(packaged_params_path("linear")), "--out", str(tmp_path / "file")]) == 0
+    word = (tmp_path / "word" / "fuzzy_tables.c").read_text(encoding="utf-8")
+    assert word == (tmp_path / "file" / "fuzzy_tables.c").read_text(encoding="utf-8")
+    # ... and not the untuned starting gains (what the word meant before).
+    untuned = tmp_path / "untuned.json"
+    gains = LinearGains().as_dict()
+    doc = {"controller": "linear", "gains": gains, "provenance": {}}
+    untuned.write_text(json.dumps(doc), encoding="utf-8")
+    assert main(["codegen", str(untuned), "--out", str(tmp_path / "untuned")]) == 0
+    tables = word.split("*/", 1)[1]  # past the banner, which names the source file
+    assert tables != (tmp_path / "untuned" / "fuzzy_tables.c").read_text(encoding="utf-8").split("*/", 1)[1]
