@@ -1,6 +1,7 @@
 """Firmware-in-the-loop speed: the host-built firmware loop against the Python loop, in one run.
 
-    .venv/bin/python benchmarks/firmware_loop.py [--controller fuzzy-fixed] [--repeat 1] [--gpsim] [--json]
+    .venv/bin/python benchmarks/firmware_loop.py [--controller fuzzy-fixed] [--repeat 1]
+                                                 [--gpsim [--gpsim-per-chunk]] [--json]
 
 Every named (vision-free) scenario once through
 
@@ -11,7 +12,12 @@ Every named (vision-free) scenario once through
   build (``libfwhost``): measurement frames at 9600 baud, the chip's 5 kHz tick, step
   counters read every 2 ms;
 * with ``--gpsim``, the gpsim loop: the same, with the SDCC-built 16F877A hex in gpsim
-  (instruction cycles at 20 MHz / 4, STEP edges counted from gpsim's port-write log).
+  (instruction cycles at 20 MHz / 4, STEP edges counted from gpsim's port-write log), one
+  gpsim command batch and round trip per camera frame (``GpsimFirmware.run_schedule``);
+* with ``--gpsim-per-chunk`` as well, the gpsim loop driven as it was before
+  ``run_schedule``: a round trip per <= 2 ms chunk and per byte hand-over, the rates read
+  per frame (the loop's generic path, the back end's ``run_schedule`` hidden); same
+  scenarios, same run, so the two figures share the load.
 
 Each reports simulated seconds per CPU second of this process (``time.process_time``: per
 core, whatever else the machine does) and the firmware loop's ratio to each Python loop.
@@ -48,6 +54,11 @@ def main() -> None:
     ap.add_argument("--controller", default="fuzzy-fixed", help="controller (default: %(default)s)")
     ap.add_argument("--repeat", type=int, default=1, help="passes over the named scenarios")
     ap.add_argument("--gpsim", action="store_true", help="also time the gpsim loop (16F877A hex)")
+    ap.add_argument(
+        "--gpsim-per-chunk",
+        action="store_true",
+        help="with --gpsim: also time the gpsim loop without run_schedule (before; slow)",
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON object last")
     args = ap.parse_args()
     spec = load_spec()
@@ -88,12 +99,25 @@ def main() -> None:
         f"({out['firmware_vs_reference']:.2f}x the reference, {out['firmware_vs_batched']:.3f}x the batched)"
     )
     if args.gpsim:
-        out.update(_gpsim_loop(named, ctl, config, args.repeat, sim_s))
-        print(
-            f"  gpsim firmware loop   : {out['firmware_gpsim_x_realtime_wall']:7.2f}x real time (wall), "
-            f"{out['firmware_gpsim_x_realtime_one_core']:.2f}x on one core "
-            f"(Python {out['gpsim_loop_python_cpu_s']:.1f} + gpsim {out['gpsim_loop_gpsim_cpu_s']:.1f} CPU s)"
-        )
+        runs = [("", False)] + ([("per_chunk_", True)] if args.gpsim_per_chunk else [])
+        for prefix, per_chunk in runs:
+            got = _gpsim_loop(named, ctl, config, args.repeat, sim_s, per_chunk=per_chunk)
+            out.update({k.replace("gpsim_", f"gpsim_{prefix}", 1): v for k, v in got.items()})
+            label = "gpsim loop, per chunk" if per_chunk else "gpsim firmware loop  "
+            print(
+                f"  {label}: {got['firmware_gpsim_x_realtime_wall']:7.2f}x real time (wall), "
+                f"{got['firmware_gpsim_x_realtime_one_core']:.2f}x on one core "
+                f"(Python {got['gpsim_loop_python_cpu_s']:.1f} + "
+                f"gpsim {got['gpsim_loop_gpsim_cpu_s']:.1f} CPU s, "
+                f"{got['gpsim_round_trips']:.0f} round trips, {got['gpsim_commands']:.0f} commands)"
+            )
+        if args.gpsim_per_chunk:
+            ratio = (
+                out["firmware_gpsim_x_realtime_one_core"]
+                / out["firmware_gpsim_per_chunk_x_realtime_one_core"]
+            )
+            out["gpsim_schedule_vs_per_chunk"] = ratio
+            print(f"  run_schedule against per chunk: {ratio:.2f}x (one core)")
     print(f"  load average before {load0[0]:.1f}, after {os.getloadavg()[0]:.1f} (2 cores)")
     if args.json:
         print(json.dumps(out))
@@ -105,17 +129,43 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _gpsim_loop(named: list[Any], ctl: Any, config: Any, repeat: int, sim_s: float) -> dict[str, float]:
+class _PerChunk:
+    """The gpsim back end with ``run_schedule`` hidden: the loop then takes its generic path
+    (a round trip per <= 2 ms chunk and per byte hand-over), as before ``run_schedule``."""
+
+    def __init__(self, fw: Any) -> None:
+        self._fw = fw
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "run_schedule":
+            raise AttributeError(name)
+        return getattr(self._fw, name)
+
+
+def _gpsim_loop(
+    named: list[Any], ctl: Any, config: Any, repeat: int, sim_s: float, *, per_chunk: bool
+) -> dict[str, float]:
     from fuzzytrack.robot.backends.gpsim import GpsimFirmware
 
     fw = open_firmware("gpsim", target="16f877a")
     assert isinstance(fw, GpsimFirmware)
     pid = fw.gpsim_pid
+    session = fw._session  # counting its traffic: the round trips and commands sent
+    sync = session.sync
+    traffic = {"round_trips": 0, "commands": 0}
+
+    def counted(commands: Any = ()) -> list[str]:
+        traffic["round_trips"] += 1
+        traffic["commands"] += len(commands) + 1  # and the echo marker
+        return sync(commands)
+
+    session.sync = counted  # type: ignore[method-assign]
+    chip: Any = _PerChunk(fw) if per_chunk else fw
     try:
         g0, c0, w0 = _cpu_s(pid), time.process_time(), time.perf_counter()
         for _ in range(repeat):
             for s in named:
-                simulate_firmware(s, ctl, fw, config=config)
+                simulate_firmware(s, ctl, chip, config=config)
         wall, py, gp = time.perf_counter() - w0, time.process_time() - c0, _cpu_s(pid) - g0
     finally:
         fw.close()
@@ -125,6 +175,9 @@ def _gpsim_loop(named: list[Any], ctl: Any, config: Any, repeat: int, sim_s: flo
         "gpsim_loop_python_cpu_s": py,
         "gpsim_loop_gpsim_cpu_s": gp,
         "gpsim_loop_wall_s": wall,
+        "gpsim_round_trips": float(traffic["round_trips"]),
+        "gpsim_commands": float(traffic["commands"]),
+        "gpsim_commands_per_simulated_s": traffic["commands"] / sim_s,
     }
 
 

@@ -16,7 +16,12 @@ times) the chip runs in chunks of at most ``pose_step_s``; after each chunk its 
 step counters are read and the pose advances by the arc those step counts make
 (left and right rim travel ``d_l, d_r``, ``dtheta = (d_r - d_l) / wheel_base``, chord
 ``(d_l + d_r) / 2 * sinc(dtheta / 2)``), so the wheels move by the firmware's STEP/DIR
-outputs, never by the Python drive model.
+outputs, never by the Python drive model.  A
+:class:`~fuzzytrack.robot.backends.ScheduledBackend` (gpsim) runs each frame period in one
+call instead, the bytes due in it handed over at their ticks, and returns its STEP edges
+and sent bytes tick-stamped: the pose takes the same chunks from the edges' ticks, each
+chip byte goes on the wire at its own tick (one gpsim round trip per frame, not one per
+chunk and byte).
 
 Wire faults (:class:`~fuzzytrack.sim.faults.WireFaults`, the scenario's ``faults`` unless
 the loop configuration gives its own): each host byte dropped or corrupted (one random
@@ -41,7 +46,7 @@ import numpy.typing as npt
 
 from fuzzy.controller import Controller
 from fuzzytrack.pic.toolchain import UART_BAUD, find_gpsim, get_target
-from fuzzytrack.robot.backends import FirmwareBackend
+from fuzzytrack.robot.backends import FirmwareBackend, ScheduledBackend
 from fuzzytrack.robot.protocol import (
     REPLY_FLAG_WATCHDOG,
     ReplyParser,
@@ -364,8 +369,13 @@ def simulate_firmware(
     steps = np.zeros((n, 2), dtype=np.int64)
     letters: list[str] = []
 
+    scheduled = firmware if isinstance(firmware, ScheduledBackend) else None
+
     def run_to(target: int) -> None:
         nonlocal now, last_pos, back_free
+        if scheduled is not None:
+            run_scheduled(scheduled, target)
+            return
         while now < target:
             nxt = min(target, now + chunk)
             if pending and pending[0][0] < nxt:
@@ -395,6 +405,41 @@ def simulate_firmware(
                 inflight.append((back_free, b))
             if inflight and inflight[0][0] <= now:
                 deliver()
+
+    def run_scheduled(chip: ScheduledBackend, target: int) -> None:
+        # The same run as above in one call: the bytes due before ``target`` handed over
+        # at their ticks, the pose advanced over the same <= pose_step_s chunks from the
+        # STEP edges' tick stamps, each chip byte put on the wire at its own tick.
+        nonlocal now, last_pos, back_free
+        if target <= now:
+            return
+        rx: list[tuple[int, int]] = []
+        while pending and pending[0][0] < target:
+            tick, b = pending.pop(0)
+            rx.append((max(tick, now), b))
+        done = chip.run_schedule(target, rx)
+        pos = list(last_pos)
+        i, edges = 0, done.steps
+        edge = now
+        while edge < target:
+            edge = min(target, edge + chunk)
+            while i < len(edges) and edges[i][0] < edge:
+                pos[edges[i][1]] += edges[i][2]
+                i += 1
+            _arc(pose, (pos[0] - last_pos[0]) * mps, (pos[1] - last_pos[1]) * mps, drive.wheel_base_m)
+            last_pos = (pos[0], pos[1])
+        now = target
+        for sent, b in done.tx:
+            for reply in chip_parser.feed(bytes([b])):
+                if isinstance(reply, StatusReply):
+                    chip_answered(reply)
+            back_free = max(back_free, sent) + tx_line
+            if faults.cut(back_free / hz):
+                counters["cut"] += 1
+                continue
+            inflight.append((back_free, b))
+        if inflight and inflight[0][0] <= now:
+            deliver()
 
     def chip_answered(reply: StatusReply) -> None:
         # Every frame the chip accepts it answers; the reply echoes the frame's seq.

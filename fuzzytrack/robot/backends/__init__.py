@@ -6,15 +6,18 @@
   build) running in gpsim.
 
 Both satisfy :class:`FirmwareBackend`, which
-:class:`~fuzzytrack.robot.virtual.VirtualRobot` serves.
+:class:`~fuzzytrack.robot.virtual.VirtualRobot` serves.  The gpsim one is also a
+:class:`ScheduledBackend`: it runs a whole stretch of time, bytes handed in at given ticks,
+in one round trip, and reports what happened with tick stamps (the firmware loop's fast path).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
-__all__ = ["FirmwareBackend", "MotorState"]
+__all__ = ["FirmwareBackend", "MotorState", "ScheduledBackend", "ScheduledRun"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,4 +78,34 @@ class FirmwareBackend(Protocol):
 
     def close(self) -> None:
         """Release the back end."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class ScheduledRun:
+    """What the chip did during one :meth:`ScheduledBackend.run_schedule`.
+
+    Attributes
+    ----------
+    steps : tuple of (int, int, int)
+        Each STEP rising edge: ``(tick, motor, +1 or -1)``, tick since reset, motor 0 left,
+        the sign from the DIR line (+1 forward); in tick order.
+    tx : tuple of (float, int)
+        Each byte the chip sent: ``(tick its stop bit ends on the line, byte)``, in order.
+    motors : MotorState
+        The motors at the end of the run.
+    """
+
+    steps: tuple[tuple[int, int, int], ...]
+    tx: tuple[tuple[float, int], ...]
+    motors: MotorState
+
+
+@runtime_checkable
+class ScheduledBackend(FirmwareBackend, Protocol):
+    """A back end that runs a stretch of time with its input bytes in one go."""
+
+    def run_schedule(self, until_tick: int, rx: Sequence[tuple[int, int]]) -> ScheduledRun:
+        """Run to ``until_tick`` (ticks since reset), handing each ``(tick, byte)`` of ``rx``
+        (in order, ticks within the run) to the UART at its tick."""
         ...

@@ -8,15 +8,25 @@ The wheels are observed on the pins: gpsim logs every write to the STEP/DIR port
 step in the direction the DIR bit of the same write gives (firmware/hal/pic/pic_board.h:
 STEP bits 0 and 2, DIR bits 1 and 3, DIR high = forward).  The firmware keeps no step
 counter of its own, so the pins are the only record of how far the motors went.
+
+The firmware loop drives it through :meth:`GpsimFirmware.run_schedule`: a whole camera
+frame in one command batch and one round trip (cycle breakpoints at each byte's hand-over,
+``U1.tx`` in between, the rate registers read at the end), the STEP edges and the bytes
+the chip wrote to TXREG read back from the cycle-stamped log.  Each gpsim command costs
+gpsim a fixed ~0.25 ms (and each round trip ~0.8 ms) besides the simulation itself, so
+per-2-ms-chunk commands cost more than the chip: see benchmarks/firmware_loop.py.
 """
 
 from __future__ import annotations
 
+import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
+from fuzzytrack.pic.bench import TICK_PERIOD_CYCLES
 from fuzzytrack.pic.build import build
-from fuzzytrack.pic.gpsim import GpsimScript, GpsimSession, parse_uart_bytes
+from fuzzytrack.pic.gpsim import GpsimScript, GpsimSession, parse_cycles, parse_uart_bytes
 from fuzzytrack.pic.toolchain import (
     CHIPS,
     CRYSTAL_HZ,
@@ -26,7 +36,7 @@ from fuzzytrack.pic.toolchain import (
     find_gpsim,
     get_target,
 )
-from fuzzytrack.robot.backends import MotorState
+from fuzzytrack.robot.backends import MotorState, ScheduledRun
 
 __all__ = ["DIR_BITS", "STEP_BITS", "GpsimFirmware"]
 
@@ -36,12 +46,25 @@ DIR_BITS: tuple[int, int] = (1, 3)
 
 # gpsim's ``log on`` file: an instruction line led by the 64-bit cycle counter, then
 # ``Wrote: 0xVV to NAME(0xADDR) was 0xWW`` for each logged write it made.
-_LOG_INSN = re.compile(r"^0x[0-9A-Fa-f]{8,16}\s")
-_LOG_WRITE = re.compile(r"Wrote: 0x([0-9A-Fa-f]+) to \S+?\((0x[0-9A-Fa-f]+)\)")
+_LOG_WRITE = rb"Wrote: 0x([0-9A-Fa-f]+) to [^(\n]*\((?:%b\) was 0x(?!\1\b)|(?P<tx>%b)\))"
 #: Data address of the STEP/DIR output register (datasheets: PORTB 0x06 on the 16F877A,
 #: LATB 0xF8A on the 18F4550); matched by address since gpsim prints the name the
 #: symbols give it (``_PORTBbits`` with the .cod loaded).
 _PORT_ADDRESS = {"16f877a": 0x006, "18f4550": 0xF8A}
+#: Data address of the UART's TXREG (datasheets: 0x19 on the 16F877A, 0xFAD on the 18F4550).
+_TXREG_ADDRESS = {"16f877a": 0x019, "18f4550": 0xFAD}
+#: The stepper's RAM holding the applied rates (magnitude and sign per motor, stepper.h).
+_RATE_SYMBOLS: tuple[str, ...] = ("_step_mag_l", "_step_neg_l", "_step_mag_r", "_step_neg_r")
+#: After ``break c X`` + ``run`` gpsim stands at cycle X + 1 (X + 2 within a two-cycle
+#: instruction); a breakpoint at or before the current cycle is ignored ("has already gone
+#: by") and ``run`` would never stop, so a hand-over this close to the last stop goes at it.
+_BREAK_MARGIN_CYCLES = 2
+#: The usart module queues the bytes it is given and shifts them out back to back on its
+#: own bit clock (int(20 MHz / 4 / 9600) = 520 cycles a bit, 5,200 a byte, against the
+#: line's 5,208.3), so a byte due within this many cycles of the end of the queue ahead of
+#: it is queued with it: the k-th byte of a message then starts 8k cycles (1.7 us per byte)
+#: early, and the loop needs one stop per message instead of one per byte.
+_QUEUE_SLACK_CYCLES = 16
 _SYMBOL_VALUE = re.compile(r"^(_\w+) = 0x([0-9A-Fa-f]+)\s*$")
 #: ``txsta`` as gpsim prints it (``_TXSTAbits = 0x26`` with the .cod symbols, else ``txsta = 0x26``).
 _TXSTA_VALUE = re.compile(r"^_?txsta\w* = 0x([0-9A-Fa-f]+)\s*$", re.IGNORECASE)
@@ -138,6 +161,12 @@ class GpsimFirmware:
         self._symbols = cod.is_file()
         program = cod if self._symbols else hex_file
         self._port_address = _PORT_ADDRESS[target.name]
+        self._txreg_address = _TXREG_ADDRESS[target.name]
+        port_hex, txreg_hex = (b"0x%04X" % a for a in (self._port_address, self._txreg_address))
+        self._log_event = re.compile(_LOG_WRITE % (port_hex, txreg_hex))
+        self._port_mark = b"(" + port_hex + b") was"
+        #: Instruction cycles one byte (start, 8 data, stop bits) takes on the line.
+        self._byte_cycles = 10.0 * FCY_HZ / UART_BAUD
         # The usart module drives RC7 (chip RX) and listens on RC6 (chip TX); the
         # processor clock is the board's 20 MHz crystal.
         script = GpsimScript(target.name).usart(baud=UART_BAUD, qualified=True).frequency(CRYSTAL_HZ)
@@ -150,9 +179,22 @@ class GpsimFirmware:
         self._log.touch()
         self._from_chip = bytearray()
         self._pending_cmds: list[str] = [f"log on {self._log}", f"log w {target.output_register}"]
+        self._pending_cmds.append("log w txreg")
         self._log_offset = 0
         self._log_tail = b""
-        self._log_in_insn = False
+        self._log_stamp = b""  # hex cycle stamp of the logged instruction the next writes belong to
+        self._port_write_cycle = -1  # the last STEP/DIR port write's
+        # The tick clock: tick 0 is the cycle the boot ended at; the cycle gpsim stands at.
+        self._cycle0 = 0
+        self._cycle = 0
+        self._tick = 0
+        # What run_schedule collects from the log (off otherwise: the virtual robot's long
+        # sessions would only pile them up): STEP edges and TXREG writes, cycle-stamped.
+        self._recording = False
+        self._edges: list[tuple[int, int, int]] = []
+        self._tx_writes: list[tuple[int, int]] = []
+        self._tx_line_free = 0.0  # cycle the chip's TX line is free from
+        self._motors_cache: tuple[int, MotorState] | None = None  # (tick, state) at a run's end
         # stepper_init: STEP low, DIR forward.
         self._port = (1 << DIR_BITS[0]) | (1 << DIR_BITS[1])
         self._pos = [0, 0]
@@ -175,7 +217,8 @@ class GpsimFirmware:
         else:
             self._pending_cmds.append(f"step {int(boot_s * self.tick_hz)}")
         self._pending_cmds.append("txsta")
-        txsta = [int(m.group(1), 16) for line in self._sync() if (m := _TXSTA_VALUE.match(line.strip()))]
+        lines = self._sync()
+        txsta = [int(m.group(1), 16) for line in lines if (m := _TXSTA_VALUE.match(line.strip()))]
         if not txsta or not txsta[-1] & _TXSTA_TRMT:
             shown = f"0x{txsta[-1]:02X}" if txsta else "unreadable"
             raise OSError(
@@ -184,6 +227,12 @@ class GpsimFirmware:
             )
         self._pos = [0, 0]
         self._pulses = [0, 0]
+        self._cycle0 = self._cycle
+        self._tick = 0
+        self._tx_line_free = float(self._cycle)
+        self._edges.clear()
+        self._tx_writes.clear()
+        self._motors_cache = None
 
     @property
     def gpsim_pid(self) -> int:
@@ -196,15 +245,25 @@ class GpsimFirmware:
         return self._session.transcript
 
     def _sync(self) -> list[str]:
-        """Send the queued commands and collect the chip's bytes gpsim printed meanwhile."""
-        lines = self._session.sync(self._pending_cmds)
+        """Send the queued commands and collect the chip's bytes gpsim printed meanwhile.
+
+        Ends with ``cycles``, so the cycle gpsim stands at is always known.
+        """
+        lines = self._session.sync([*self._pending_cmds, "cycles"])
         self._pending_cmds.clear()
         self._from_chip += parse_uart_bytes("\n".join(line for line in lines if "<" in line))
+        cycles = parse_cycles("\n".join(lines[-3:]))
+        if cycles:
+            self._cycle = cycles[-1]
         self._read_pins()
         return lines
 
     def _read_pins(self) -> None:
-        """Count the STEP edges gpsim logged since the last read (whole lines only)."""
+        """Count the STEP edges gpsim logged since the last read (whole lines only).
+
+        While recording (:meth:`run_schedule`) the edges and the TXREG writes are also kept
+        with the cycle stamp of the instruction that made them.
+        """
         with open(self._log, "rb") as f:
             f.seek(self._log_offset)
             data = f.read()
@@ -212,20 +271,39 @@ class GpsimFirmware:
         data = self._log_tail + data
         cut = data.rfind(b"\n") + 1
         self._log_tail = data[cut:]
-        for raw in data[:cut].splitlines():
-            line = raw.decode("ascii", errors="replace")
-            if _LOG_INSN.match(line):
-                self._log_in_insn = True
+        # One pass in C over the new whole lines, for the writes that matter: the STEP/DIR
+        # port's that change it (the stepper rewrites it every tick, mostly unchanged: gpsim
+        # prints the old value beside the new) and every TXREG write; each takes the cycle
+        # stamp of the instruction line above it (logged instructions only).
+        text = b"\n" + self._log_stamp + b"\n" + data[:cut]
+        port = self._port
+        for ev in self._log_event.finditer(text):
+            at = text.rfind(b"\n0x", 0, ev.start())
+            if at < 0 or not text[at + 3 : at + 19].strip():
+                continue  # a write before any instruction line: not one gpsim logs
+            cycle = int(text[at + 3 : at + 19], 16)
+            new = int(ev.group(1), 16)
+            if ev.group("tx") is not None:
+                if self._recording:
+                    self._tx_writes.append((cycle, new))
                 continue
-            w = _LOG_WRITE.search(line)
-            if w is None or not self._log_in_insn or int(w.group(2), 16) != self._port_address:
-                continue
-            new = int(w.group(1), 16)
             for m in (0, 1):
-                if (new >> STEP_BITS[m]) & 1 and not (self._port >> STEP_BITS[m]) & 1:
+                if (new >> STEP_BITS[m]) & 1 and not (port >> STEP_BITS[m]) & 1:
+                    step = 1 if (new >> DIR_BITS[m]) & 1 else -1
                     self._pulses[m] += 1
-                    self._pos[m] += 1 if (new >> DIR_BITS[m]) & 1 else -1
-            self._port = new
+                    self._pos[m] += step
+                    if self._recording:
+                        self._edges.append((cycle, m, step))
+            port = new
+        self._port = port
+        last = text.rfind(b"\n0x")
+        if last >= 0:
+            self._log_stamp = text[last + 1 : last + 19]
+        write = text.rfind(self._port_mark)
+        if write >= 0:
+            at = text.rfind(b"\n0x", 0, write)
+            if at >= 0 and text[at + 3 : at + 19].strip():
+                self._port_write_cycle = int(text[at + 3 : at + 19], 16)
 
     def reset(self) -> None:
         """Processor reset (``reset`` command): the firmware restarts from its reset vector.
@@ -277,9 +355,11 @@ class GpsimFirmware:
         self._pending_cmds.extend(f"U1.tx = 0x{b:02X}" for b in data)
 
     def advance_ticks(self, ticks: int) -> None:
-        """Simulate ``ticks`` instruction cycles."""
+        """Simulate ``ticks`` instruction cycles (``step``: gpsim may fall a few short per
+        thousand; :meth:`run_schedule` runs to exact cycles)."""
         if ticks > 0:
             self._pending_cmds.append(f"step {int(ticks)}")
+            self._tick += int(ticks)
         if self._pending_cmds:
             self._sync()
 
@@ -299,16 +379,25 @@ class GpsimFirmware:
         OSError
             The image was loaded without its ``.cod`` symbols (the rates are then unknown).
         """
+        cached = self._motors_cache
+        if cached is not None and cached[0] == self._tick and not self._pending_cmds:
+            return cached[1]  # read at the end of the last run_schedule, nothing since
+        self._require_symbols()
+        self._pending_cmds.extend(_RATE_SYMBOLS)
+        return self._motor_state(self._sync())
+
+    def _require_symbols(self) -> None:
         if not self._symbols:
             raise OSError(f"applied rates need the symbols of {self.hex_path.with_suffix('.cod')}")
-        names = ("_step_mag_l", "_step_neg_l", "_step_mag_r", "_step_neg_r")
-        self._pending_cmds.extend(names)
+
+    def _motor_state(self, lines: list[str]) -> MotorState:
+        """The motors now: counts from the pins, rates from the ``_RATE_SYMBOLS`` in ``lines``."""
         values: dict[str, int] = {}
-        for line in self._sync():
+        for line in lines:
             m = _SYMBOL_VALUE.match(line.strip())
             if m is not None:
                 values[m.group(1)] = int(m.group(2), 16)
-        missing = [n for n in names if n not in values]
+        missing = [n for n in _RATE_SYMBOLS if n not in values]
         if missing:
             raise OSError(f"gpsim printed no value for {', '.join(missing)}")
         rate = tuple(
@@ -319,6 +408,88 @@ class GpsimFirmware:
             pulses=(self._pulses[0], self._pulses[1]),
             rate_q=(int(rate[0]), int(rate[1])),
         )
+
+    def run_schedule(self, until_tick: int, rx: Sequence[tuple[int, int]]) -> ScheduledRun:
+        """Run to ``until_tick`` (instruction cycles since reset) in one command batch.
+
+        Each ``(tick, byte)`` of ``rx`` is handed to the usart module (``U1.tx``) when the
+        chip reaches that cycle (``break c`` + ``run``; a hand-over within two cycles of the
+        previous stop goes at it), so the module starts shifting it in then; bytes back to
+        back on the line (a message's) go into the module's queue together, at the first
+        one's tick (``_QUEUE_SLACK_CYCLES``).  The rate registers are read at the end.  One
+        write to gpsim's input, one round trip.
+
+        The chip's bytes come from its TXREG writes in the log, not from the module's
+        printout (which carries no time): a byte written at cycle ``w`` leaves the shift
+        register after the one before it, so its stop bit ends at
+        ``max(w, end of the previous byte) + 10 bit times``.  gpsim starts each byte on
+        the next baud clock edge, so a byte may end up to one bit time (0.1 ms) later
+        than this; its value is what the module then receives.
+
+        Returns
+        -------
+        ScheduledRun
+            STEP edges and chip bytes stamped in ticks since reset; the motors at the end.
+            Bytes the module printed meanwhile are the same bytes and are not returned
+            again by :meth:`tx_read`.
+
+        Raises
+        ------
+        OSError
+            Without the ``.cod`` symbols (no rates), or gpsim failed; or no STEP/DIR port
+            write was logged over more than two timer ticks (the stepper writes it every
+            tick from the interrupt: the chip's interrupts are dead or the log is behind).
+        """
+        self._require_symbols()
+        if self._pending_cmds:
+            self._sync()
+        start_cycle = self._cycle
+        stop = self._cycle  # where gpsim will stand
+        cmds: list[str] = []
+
+        def run_to(cycle: int) -> None:
+            nonlocal stop
+            if cycle > stop + _BREAK_MARGIN_CYCLES:
+                cmds.extend((f"break c {cycle}", "run"))
+                stop = cycle + 1
+
+        queued_until = -math.inf  # cycle the module's queue will have shifted out by
+        for tick, byte in rx:
+            cycle = self._cycle0 + int(tick)
+            # A byte due once the module has shifted out those queued before it (back to
+            # back on the line: a message's bytes) is queued with them, in the same stop.
+            if cycle > queued_until + _QUEUE_SLACK_CYCLES:
+                run_to(cycle)
+                queued_until = float(cycle)
+            queued_until += self._byte_cycles
+            cmds.append(f"U1.tx = 0x{byte & 0xFF:02X}")
+        run_to(self._cycle0 + int(until_tick))
+        cmds.extend(_RATE_SYMBOLS)
+        self._pending_cmds.extend(cmds)
+        self._recording = True
+        try:
+            lines = self._sync()
+        finally:
+            self._recording = False
+        motors = self._motor_state(lines)
+        self._from_chip.clear()  # the same bytes as the TXREG writes, without their times
+        self._tick = int(until_tick)
+        self._motors_cache = (self._tick, motors)
+        c0 = self._cycle0
+        steps = tuple((c - c0, m, d) for c, m, d in self._edges)
+        tx: list[tuple[float, int]] = []
+        for cycle, byte in self._tx_writes:
+            self._tx_line_free = max(float(cycle), self._tx_line_free) + self._byte_cycles
+            tx.append((self._tx_line_free - c0, byte))
+        self._edges.clear()
+        self._tx_writes.clear()
+        quiet = 2 * TICK_PERIOD_CYCLES
+        if self._cycle - start_cycle > quiet and self._port_write_cycle < self._cycle - quiet:
+            raise OSError(
+                f"gpsim: no write to the STEP/DIR port logged since cycle {self._port_write_cycle} "
+                f"(now {self._cycle}): the chip's timer interrupt no longer runs"
+            )
+        return ScheduledRun(steps=steps, tx=tuple(tx), motors=motors)
 
     def positions(self) -> tuple[int, int]:
         """Signed step counts (left, right) since reset, counted from the STEP/DIR pin writes."""

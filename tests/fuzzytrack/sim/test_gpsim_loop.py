@@ -47,10 +47,18 @@ def _off_side() -> Scenario:
 
 
 def test_gpsim_loop_turns_toward_the_ball_and_follows_the_host_loop(
-    gpsim_firmware: GpsimFirmware, host_firmware: HostFirmware
+    gpsim_firmware: GpsimFirmware, host_firmware: HostFirmware, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     ctl = make_controller("fuzzy-fixed")
+    session = gpsim_firmware._session
+    round_trips = []
+    sync = session.sync
+    monkeypatch.setattr(session, "sync", lambda cmds=(): round_trips.append(len(cmds)) or sync(cmds))
     pic = simulate_firmware(_off_side(), ctl, gpsim_firmware)
+    monkeypatch.undo()
+    # One gpsim round trip per camera frame (run_schedule), besides the reset's few; the
+    # loop before it made one per 2 ms chunk and byte hand-over, about 17 a frame.
+    assert len(round_trips) <= len(pic.run) + 8, len(round_trips)
     host = simulate_firmware(_off_side(), ctl, host_firmware)
     run = pic.run
     assert pic.firmware == "gpsim" and pic.mode == "on-chip"
