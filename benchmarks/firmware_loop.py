@@ -14,6 +14,9 @@ Every named (vision-free) scenario once through
 * with ``--gpsim``, the gpsim loop: the same, with the SDCC-built 16F877A hex in gpsim
   (instruction cycles at 20 MHz / 4, STEP edges counted from gpsim's port-write log), one
   gpsim command batch and round trip per camera frame (``GpsimFirmware.run_schedule``);
+* with ``--gpsim``, gpsim on its own: the same hex given a rate frame every camera frame for
+  ``--alone-s`` simulated seconds, all in one ``run_schedule`` (one command batch, no loop
+  round trips): the most the gpsim loop could reach, gpsim's own speed;
 * with ``--gpsim-per-chunk`` as well, the gpsim loop driven as it was before
   ``run_schedule``: a round trip per <= 2 ms chunk and per byte hand-over, the rates read
   per frame (the loop's generic path, the back end's ``run_schedule`` hidden); same
@@ -54,6 +57,7 @@ def main() -> None:
     ap.add_argument("--controller", default="fuzzy-fixed", help="controller (default: %(default)s)")
     ap.add_argument("--repeat", type=int, default=1, help="passes over the named scenarios")
     ap.add_argument("--gpsim", action="store_true", help="also time the gpsim loop (16F877A hex)")
+    ap.add_argument("--alone-s", type=float, default=10.0, help="simulated s of gpsim on its own")
     ap.add_argument(
         "--gpsim-per-chunk",
         action="store_true",
@@ -99,6 +103,12 @@ def main() -> None:
         f"({out['firmware_vs_reference']:.2f}x the reference, {out['firmware_vs_batched']:.3f}x the batched)"
     )
     if args.gpsim:
+        alone = _gpsim_alone(args.alone_s, config.dt_s)
+        out.update(alone)
+        print(
+            f"  gpsim on its own      : {alone['gpsim_alone_x_realtime']:7.2f}x real time on one core "
+            f"({args.alone_s:g} s of frames in one command batch: {alone['gpsim_alone_cpu_s']:.1f} CPU s)"
+        )
         runs = [("", False)] + ([("per_chunk_", True)] if args.gpsim_per_chunk else [])
         for prefix, per_chunk in runs:
             got = _gpsim_loop(named, ctl, config, args.repeat, sim_s, per_chunk=per_chunk)
@@ -127,6 +137,32 @@ def _cpu_s(pid: int) -> float:
     """User + system CPU seconds of process ``pid`` (Linux ``/proc/PID/stat``, fields 14-15)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _gpsim_alone(sim_s: float, dt_s: float) -> dict[str, float]:
+    """gpsim's own speed on this hex: a rate frame per camera frame, all in one run_schedule."""
+    from fuzzytrack.robot.backends.gpsim import GpsimFirmware
+    from fuzzytrack.robot.protocol import encode_rates
+
+    fw = GpsimFirmware(chip="pic16f877a", reply_timeout_s=600.0)  # one long batch
+    byte = 10 * fw.tick_hz / 9600
+    rx = []
+    frames = int(sim_s / dt_s)
+    for k in range(frames):
+        t0 = round(k * dt_s * fw.tick_hz)
+        rx += [(t0 + round(i * byte), b) for i, b in enumerate(encode_rates(k & 0xFF, 0.5, 0.3))]
+    try:
+        g0, c0 = _cpu_s(fw.gpsim_pid), time.process_time()
+        done = fw.run_schedule(round(frames * dt_s * fw.tick_hz), rx)
+        gp, py = _cpu_s(fw.gpsim_pid) - g0, time.process_time() - c0
+    finally:
+        fw.close()
+    assert done.motors.position_steps[0] > 0 and len(done.tx) > 0  # it ran and answered
+    return {
+        "gpsim_alone_x_realtime": frames * dt_s / gp,
+        "gpsim_alone_cpu_s": gp,
+        "gpsim_alone_python_cpu_s": py,
+    }
 
 
 class _PerChunk:
