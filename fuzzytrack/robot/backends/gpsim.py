@@ -102,8 +102,10 @@ class GpsimFirmware:
     simulated time (as in ``firmware/gpsim/uart_session.stc``): host -> chip bytes are
     queued with ``U1.tx = 0x..`` and shifted into RC7; what the chip shifts out of RC6
     the module receives and prints as ``<XX>`` (console on, hex mode), which is parsed
-    from gpsim's output.  Time advances with ``step N`` (instruction cycles, 5 per
-    microsecond at 20 MHz); :meth:`GpsimSession.sync` tells when gpsim is done.
+    from gpsim's output.  Time advances with ``step N`` (:meth:`advance_ticks`, for the
+    virtual robot) or to exact cycles in one batch per call (:meth:`run_schedule`, for the
+    firmware loop): instruction cycles, 5 per microsecond at 20 MHz;
+    :meth:`GpsimSession.sync` tells when gpsim is done.
 
     Parameters
     ----------
@@ -332,8 +334,8 @@ class GpsimFirmware:
         """Run on to the main loop's ``_app_poll``, out of the interrupt routine.
 
         gpsim 0.31 keeps its own "in the interrupt routine" state, which only ``retfie``
-        clears and its ``reset`` does not: a reset while the Timer2 interrupt runs (some
-        300 of every 1,000 cycles) left a chip that never took another interrupt, so it
+        clears and its ``reset`` does not: a reset while the Timer2 interrupt runs (a few
+        hundred of every 1,000 cycles) left a chip that never took another interrupt, so it
         stepped no motor, lost the bytes it was sent (the 2-byte FIFO overran) and answered
         nothing.  Reset from the main loop, the chip restarts whole.  The main loop passes
         ``_app_poll`` every few hundred cycles (a fuzzy update, the longest, takes about

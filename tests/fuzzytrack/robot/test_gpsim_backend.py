@@ -46,6 +46,12 @@ def test_a_missing_hex_is_not_current(tmp_path: Path) -> None:
 BRG_PERIOD_CYCLES = 520
 
 
+def _answers_one_frame(fw: GpsimFirmware, seq: int) -> list[StatusReply]:
+    fw.rx(encode_measurement(seq, found=True, fuzzy=True, x_offset_px=40.0, box_size_px=60.0))
+    fw.advance_ticks(150_000)  # 30 ms: the 7 bytes in, the 9-byte reply out
+    return [r for r in ReplyParser().feed(fw.tx_read()) if isinstance(r, StatusReply)]
+
+
 @pytest.mark.toolchain
 @pytest.mark.slow
 def test_the_chip_answers_after_a_reset_at_every_phase_of_its_baud_clock(pic_toolchain: Path) -> None:
@@ -60,10 +66,28 @@ def test_the_chip_answers_after_a_reset_at_every_phase_of_its_baud_clock(pic_too
     try:
         for k, extra in enumerate(range(0, BRG_PERIOD_CYCLES, 24)):
             fw.advance_ticks(1_000 + extra)
-            fw.reset()  # raised OSError (transmitter stuck) at 3 of these phases before the fix
-            fw.rx(encode_measurement(k, found=True, fuzzy=True, x_offset_px=40.0, box_size_px=60.0))
-            fw.advance_ticks(150_000)  # 30 ms: the 7 bytes in, the 9-byte reply out
-            replies = [r for r in ReplyParser().feed(fw.tx_read()) if isinstance(r, StatusReply)]
+            fw.reset()  # without `txsta = 0` first: OSError (transmitter stuck) at some phases
+            replies = _answers_one_frame(fw, k)
             assert [r.seq for r in replies] == [k], f"reset {extra} cycles later: {replies}"
+    finally:
+        fw.close()
+
+
+@pytest.mark.toolchain
+@pytest.mark.slow
+def test_the_chip_answers_after_a_reset_inside_its_interrupt_routine(pic_toolchain: Path) -> None:
+    """A reset while the interrupt routine ran once left a chip that took no interrupt again
+    (gpsim's own in-interrupt state survives its ``reset``): no steps, no bytes, no reply."""
+    fw = GpsimFirmware(chip="pic16f877a")
+    try:
+        session = fw._session
+        session.sync(["break e 4"])  # the PIC16's interrupt vector
+        stopped = session.sync(["run", "pc"])
+        assert any(line.strip() == "pc = 0x4" for line in stopped), stopped[-5:]
+        listed = session.sync(["break"])
+        vector = [line.split(":")[0].strip() for line in listed if "(0x4)" in line]
+        session.sync([f"clear {n}" for n in vector])
+        fw.reset()
+        assert [r.seq for r in _answers_one_frame(fw, 7)] == [7]
     finally:
         fw.close()
