@@ -122,6 +122,12 @@ FIRMWARE_LOOP_HOLD_RAD = 0.02
 # same scenario and seed: steps made within one camera frame differ by at most this per
 # wheel (an edge landing either side of a frame boundary: the two builds' tick phases)...
 GPSIM_LOOP_FRAME_STEPS = 1
+# ... except in the frames around a reversal of a wheel's target (the controller's sign
+# flips for a frame), where the hex, starting each ramp one 2 ms ramp tick later, slows
+# down a code later for a frame: measured 2 steps in one frame (static_right, seed 5,
+# frame 66, right wheel, with the tuned tables of 17 Dec 2026, both the per-chunk and the
+# scheduled gpsim loop).
+GPSIM_LOOP_REVERSAL_FRAME_STEPS = 2
 # ... and the running counts by at most this (measured: 4 on this test's 3 s scenario, 6 on
 # static_off_centre cut to 3 s; they wander, not drift: the hex starts each ramp one 2 ms
 # ramp tick later, see README "Firmware in the loop").
