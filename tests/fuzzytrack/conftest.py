@@ -10,6 +10,7 @@ import pytest
 
 from fuzzytrack.pic.build import build
 from fuzzytrack.pic.toolchain import FIRMWARE_DIR
+from fuzzytrack.robot.backends.gpsim import _is_current
 from fuzzytrack.robot.backends.host import HostFirmware
 
 
@@ -32,13 +33,21 @@ def host_firmware(host_lib: Path) -> Iterator[HostFirmware]:
 
 @pytest.fixture(scope="session")
 def pic_hex(pic_toolchain: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A copy of the PIC16F877A hex (built when missing), safe from rebuilds during the session."""
+    """A copy of the PIC16F877A hex and its ``.cod`` symbols, safe from rebuilds during the session.
+
+    Built when missing or older than any of its sources (as the gpsim back end's default
+    hex is), so a checkout that moved on never tests a stale image; the symbols come too,
+    so the back end runs as it does on its default hex (boot, reset and rate readback).
+    """
     hex_path = FIRMWARE_DIR / "build" / "16f877a" / "fw.hex"
-    if not hex_path.is_file():
+    if not _is_current(hex_path):
         try:
             hex_path = build("16f877a").hex_path
         except OSError as exc:
             pytest.skip(f"cannot build the PIC hex here: {str(exc).splitlines()[-1]}")
-    copy = tmp_path_factory.mktemp("pic") / "fw16f877a.hex"
+    folder = tmp_path_factory.mktemp("pic")
+    copy = folder / "fw16f877a.hex"
     shutil.copyfile(hex_path, copy)
+    if hex_path.with_suffix(".cod").is_file():
+        shutil.copyfile(hex_path.with_suffix(".cod"), copy.with_suffix(".cod"))
     return copy
