@@ -18,6 +18,7 @@ import random
 import re
 import shutil
 import subprocess
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -416,13 +417,17 @@ def test_host_lib_is_rebuilt_when_a_source_or_header_changes(tmp_path: Path) -> 
     """A header (the portable ones, the host HAL's, the generated tables'), a source or the
     Makefile newer than libfwhost.so rebuilds it; untouched, nothing is rebuilt."""
     fw = _firmware_copy(tmp_path)
-    lib = fw / "build" / "host" / "libfwhost.so"
     assert _make_host_lib(fw)
     assert not _make_host_lib(fw)
     for changed in _HOST_LIB_INPUTS:
-        # Later than the library, whatever the file system's time resolution.
-        stamp = lib.stat().st_mtime_ns / 1e9 + 1.0
-        os.utime(fw / changed, (stamp, stamp))
+        # Every file (sources and build outputs) 100 s in the past, the changed one 50 s after
+        # them: newer than the library whatever the file system's time resolution, and still
+        # in the past, so the rebuilt outputs (stamped now) are newer than every input
+        # however fast the build was (a future stamp would rebuild again).
+        t0 = time.time() - 100.0
+        for f in fw.rglob("*"):
+            os.utime(f, (t0, t0))
+        os.utime(fw / changed, (t0 + 50.0, t0 + 50.0))
         assert _make_host_lib(fw), f"make host-lib did not rebuild libfwhost.so after {changed} changed"
         assert not _make_host_lib(fw), changed
 
