@@ -55,7 +55,7 @@ from scipy import stats
 from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzy.controller import Controller
 from fuzzytrack.analysis.experiments import DEFAULT_BATCH, RUN_COLUMNS, evaluate, write_csv_atomic
-from fuzzytrack.analysis.html import markdown_table
+from fuzzytrack.analysis.html import format_p_value, markdown_table
 from fuzzytrack.analysis.metrics import LOWER_IS_BETTER
 from fuzzytrack.analysis.statistics import estimate, holm, success_rate
 from fuzzytrack.analysis.tuning import objective
@@ -605,21 +605,15 @@ def _fmt(v: float, metric: str) -> str:
     return f"{v:.{digits}f}"
 
 
-def _p(v: float) -> str:
-    if not math.isfinite(v):
-        return "-"
-    return f"{v:.2g}" if v >= 1e-4 else "<1e-4"
-
-
 def _short(t: Difference) -> str:
     """A table cell: who is better and by how much, or ``n.d.``."""
     if t.better == "":
-        return f"n.d. (p {_p(t.p_holm)})"
+        return f"n.d. (p {format_p_value(t.p_holm)})"
     if t.better == "mixed":
-        return f"mixed (p {_p(t.p_holm)})"
+        return f"mixed (p {format_p_value(t.p_holm)})"
     return (
         f"**{t.better}** {_number(t.mean_diff, t.metric)} "
-        f"[{_number(t.ci_low, t.metric)}, {_number(t.ci_high, t.metric)}] (p {_p(t.p_holm)})"
+        f"[{_number(t.ci_low, t.metric)}, {_number(t.ci_high, t.metric)}] (p {format_p_value(t.p_holm)})"
     )
 
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from fuzzy.atomic import atomic_output, write_text_atomic
 from fuzzytrack.analysis.experiments import read_rows, write_csv_atomic
-from fuzzytrack.analysis.html import markdown_table
+from fuzzytrack.analysis.html import format_p_value, markdown_table
 from fuzzytrack.analysis.metrics import LINK_METRICS, LOWER_IS_BETTER, TASK_METRICS
 from fuzzytrack.analysis.statistics import estimate, holm, km_median, paired, success_rate
 
@@ -280,12 +280,6 @@ def _f(v: float, digits: int = 2) -> str:
 
 def _interval(v: float, lo: float, hi: float, digits: int) -> str:
     return f"{_f(v, digits)} [{_f(lo, digits)}, {_f(hi, digits)}]"
-
-
-def _p(v: float) -> str:
-    if not math.isfinite(v):
-        return "-"
-    return f"{v:.2g}" if v >= 1e-4 else "<1e-4"
 
 
 def _digits(metric: str) -> int:
@@ -593,8 +587,8 @@ def build_report(
             f"{p.controller_a} - {p.controller_b}",
             p.metric,
             _interval(p.median_diff, p.ci_low, p.ci_high, _digits(p.metric)),
-            _p(p.p_value),
-            _p(p.p_holm),
+            format_p_value(p.p_value),
+            format_p_value(p.p_holm),
             _f(p.effect_size),
             str(p.n),
         ]

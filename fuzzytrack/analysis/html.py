@@ -10,11 +10,19 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 import mimetypes
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["REPORT_STYLE", "embed_image", "markdown_table", "markdown_to_html", "write_html"]
+__all__ = [
+    "REPORT_STYLE",
+    "embed_image",
+    "format_p_value",
+    "markdown_table",
+    "markdown_to_html",
+    "write_html",
+]
 
 #: The stylesheet every report page carries (inline: the file stands alone).
 REPORT_STYLE = (
@@ -36,6 +44,13 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str
         return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
     return "\n".join([line(headers), "|" + "|".join("---" for _ in headers) + "|", *(line(r) for r in rows)])
+
+
+def format_p_value(p: float) -> str:
+    """A p-value for a report cell: two significant digits, ``<1e-4`` below that, ``-`` when undefined."""
+    if not math.isfinite(p):
+        return "-"
+    return f"{p:.2g}" if p >= 1e-4 else "<1e-4"
 
 
 def embed_image(path: str | Path) -> str:
