@@ -277,7 +277,12 @@ class VirtualRobot:
                 if data:
                     self.rx_bytes += len(data)
                     for b in data:
-                        rx_free = max(rx_free, float(done)) + byte_ticks
+                        # The host wrote these bytes between the last pass (``done``) and
+                        # this one (``now``); their first bit cannot have left before they
+                        # were written, so the line starts them at ``now`` (at most one
+                        # poll late).  Starting at ``done`` made a frame and its reply up to
+                        # a poll interval shorter than the real line's 16 byte times.
+                        rx_free = max(rx_free, float(now)) + byte_ticks
                         rx_queue.append((rx_free, b))
                 while True:
                     due = int(rx_queue[0][0]) if rx_queue else None
